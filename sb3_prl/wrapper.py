@@ -24,6 +24,7 @@ at the game's start and the replans (plans made after the first) in it.
 
 from __future__ import annotations
 
+import copy
 import importlib
 import warnings
 from collections import OrderedDict
@@ -40,6 +41,7 @@ from sb3_prl.domains import bundled_domains, domains_root
 from sb3_prl.planning import (
     GroundAction,
     GroundedTask,
+    Plan,
     Planner,
     PlanStatus,
     PlanTracker,
@@ -47,6 +49,7 @@ from sb3_prl.planning import (
     UnsolvableError,
     make_planner,
 )
+from sb3_prl.snapshots import EnvState, Snapshottable, restore_env_state, save_env_state
 
 AtomsFn = Callable[[gym.Env, Any, dict[str, Any]], Iterable[str]]
 ProblemFn = Callable[[gym.Env], "str | Path"]
@@ -67,6 +70,26 @@ class Subgoal:
     @property
     def name(self) -> str:
         return self.action.name if self.action is not None else "(goal)"
+
+
+@dataclass(frozen=True)
+class PRLState:
+    """A snapshot of a PRL game (see :meth:`PlannerGuidedWrapper.get_state`)."""
+
+    env: EnvState
+    atoms: Any
+    task: GroundedTask
+    tracker: PlanTracker
+    plan: Plan | None
+    plan_index: int
+    plan_status: PlanStatus
+    obs: Any
+    info: dict[str, Any]
+    state: State
+    start_state: State
+    subgoal: Subgoal
+    plan_names: tuple[str, ...]
+    subgoal_steps: int
 
 
 SubgoalFn = Callable[[GroundAction, State], "Subgoal | tuple[Iterable[str], Iterable[str]]"]
@@ -127,6 +150,9 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         must be one of its facts, so that one observation space serves every layout
         (write it over a fixed universe of objects, or with layout-free places).
     :param task_cache_size: grounded layout tasks kept.
+    :param max_game_steps: end a game (truncated) after this many steps since its real
+        reset. Needed with snapshot restores (:meth:`get_state`), which rewind an
+        emulator's own frame counter and so its time limit; None leaves it to the env.
     """
 
     def __init__(
@@ -151,6 +177,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         cache_size: int = 1024,
         problem_fn: ProblemFn | None = None,
         task_cache_size: int = 64,
+        max_game_steps: int | None = None,
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self,
@@ -172,6 +199,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             cache_size=cache_size,
             problem_fn=problem_fn,
             task_cache_size=task_cache_size,
+            max_game_steps=max_game_steps,
         )
         gym.Wrapper.__init__(self, env)
         if reward_mode not in ("intrinsic", "extrinsic", "both"):
@@ -206,6 +234,9 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.step_penalty = float(step_penalty)
         self.deviation_penalty = float(deviation_penalty)
         self.max_subgoal_steps = int(max_subgoal_steps)
+        if max_game_steps is not None and max_game_steps < 1:
+            raise ValueError(f"max_game_steps must be >= 1 or None, got {max_game_steps}")
+        self.max_game_steps = max_game_steps
         self.end_on_subgoal = end_on_subgoal
         self.end_game_on_goal = end_game_on_goal
         self.on_unsolvable = on_unsolvable
@@ -326,6 +357,8 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._game_return += float(extrinsic)
         self._game_length += 1
         self._subgoal_steps += 1
+        if self.max_game_steps is not None and self._game_length >= self.max_game_steps:
+            truncated = True
         state = self.symbolic_state(obs, self._info)
         self._state = state
 
@@ -407,6 +440,59 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def candidate_subgoals(self) -> list[str]:
         """The ground actions applicable now that start some optimal plan."""
         return [action.name for action in self.tracker.optimal_actions(self._state)]
+
+    # ------------------------------------------------------------------ snapshots
+    def get_state(self) -> PRLState:
+        """Snapshot the game at this point: the env, the detector's state and the plan.
+
+        Take it right after :meth:`reset` (an attempt's start) and :meth:`restore` it to
+        retry that attempt. The game's own counters (return, length) are not part of it:
+        a restore continues the same game, and every step still counts.
+        """
+        if self._game_over:
+            raise RuntimeError("get_state() needs a game in progress: call reset() first")
+        atoms_state = (
+            self.atoms_fn.get_state() if isinstance(self.atoms_fn, Snapshottable) else None
+        )
+        return PRLState(
+            env=save_env_state(self.env),
+            atoms=atoms_state,
+            task=self.task,
+            tracker=self.tracker,
+            plan=self.tracker.plan,
+            plan_index=self.tracker.index,
+            plan_status=self.tracker.status,
+            obs=copy.deepcopy(self._obs),
+            info=copy.deepcopy(self._info),
+            state=self._state,
+            start_state=self._start_state,
+            subgoal=self._subgoal,
+            plan_names=tuple(self._plan_names),
+            subgoal_steps=self._subgoal_steps,
+        )
+
+    def set_state(self, snapshot: PRLState) -> None:
+        """Put back a snapshot of :meth:`get_state` (see :meth:`restore`)."""
+        restore_env_state(self.env, snapshot.env)
+        if snapshot.atoms is not None:
+            self.atoms_fn.set_state(snapshot.atoms)  # type: ignore[attr-defined]
+        self.task, self.tracker = snapshot.task, snapshot.tracker
+        self.tracker.plan = snapshot.plan
+        self.tracker.index = snapshot.plan_index
+        self.tracker.status = snapshot.plan_status
+        self._obs = copy.deepcopy(snapshot.obs)
+        self._info = copy.deepcopy(snapshot.info)
+        self._state, self._start_state = snapshot.state, snapshot.start_state
+        self._subgoal = snapshot.subgoal
+        self._desired = self.encode_subgoal(snapshot.subgoal)
+        self._plan_names = list(snapshot.plan_names)
+        self._subgoal_steps = snapshot.subgoal_steps
+        self._game_over = False
+
+    def restore(self, snapshot: PRLState) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Restore a snapshot and return what :meth:`reset` returned when it was taken."""
+        self.set_state(snapshot)
+        return self._observation(), {**self._info, **self._plan_info()}
 
     # ------------------------------------------------------------------ internals
     def _apply_subgoal_fn(self, action: GroundAction) -> Subgoal:

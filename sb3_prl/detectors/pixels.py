@@ -176,6 +176,13 @@ class PixelDetector:
         """Forget the sticky places, e.g. when a new episode starts."""
         self.places.reset()
 
+    def get_state(self) -> dict[str, str]:
+        """The sticky places (see :meth:`PlaceTracker.get_state`)."""
+        return self.places.get_state()
+
+    def set_state(self, state: dict[str, str]) -> None:
+        self.places.set_state(state)
+
 
 def _check_colour(name: str, colour: RGB) -> np.ndarray:
     if len(colour) != 3 or not all(0 <= int(c) <= 255 for c in colour):

@@ -111,6 +111,13 @@ class RamDetector:
         """Forget the sticky places, e.g. when a new episode starts."""
         self.places.reset()
 
+    def get_state(self) -> dict[str, str]:
+        """The sticky places (see :meth:`PlaceTracker.get_state`)."""
+        return self.places.get_state()
+
+    def set_state(self, state: dict[str, str]) -> None:
+        self.places.set_state(state)
+
 
 def _check_index(entry: str, index: object) -> None:
     if not isinstance(index, (int, np.integer)) or not 0 <= index < RAM_SIZE:

@@ -107,6 +107,18 @@ class PlaceTracker:
         """Forget the last places (call it when the episode restarts)."""
         self._last.clear()
 
+    def get_state(self) -> dict[str, str]:
+        """The sticky places, for a snapshot: restoring an emulator must restore them too."""
+        return dict(self._last)
+
+    def set_state(self, state: Mapping[str, str]) -> None:
+        """Put back places saved by :meth:`get_state`."""
+        self._last = dict(state)
+
+    def place_of(self, obj: str, atom: str) -> None:
+        """Set ``obj``'s sticky place to ``atom``, e.g. where a game puts a respawned player."""
+        self._last[obj] = atom
+
     def update(
         self, positions: Mapping[str, Position | None], values: Mapping[str, int]
     ) -> list[str]:

@@ -193,6 +193,18 @@ class KeyDoorEnv(gym.Env[np.ndarray, np.int64]):
         truncated = not terminated and self.steps >= self.max_steps
         return self._obs(), reward, terminated, truncated, self._info()
 
+    def get_state(self) -> tuple[Cell, bool, bool]:
+        """Where the agent is and what it has done (:class:`sb3_prl.snapshots.Snapshottable`).
+
+        The step counter is left out on purpose: a restored attempt is still the same game,
+        so its time limit keeps counting from the real reset.
+        """
+        return self.agent, self.has_key, self.door_open
+
+    def set_state(self, state: tuple[Cell, bool, bool]) -> None:
+        agent, has_key, door_open = state
+        self.agent, self.has_key, self.door_open = tuple(agent), bool(has_key), bool(door_open)
+
     def _next_to_door(self) -> bool:
         (ax, ay), (dx, dy) = self.agent, self.door_pos
         return abs(ax - dx) + abs(ay - dy) == 1

@@ -201,6 +201,18 @@ class MontezumaAtoms:
             atoms.remove("(key-available)")
         return _with_any_door(atoms)
 
+    def get_state(self) -> dict[str, Any]:
+        """The detector's sticky places and the frame seen last, for a snapshot.
+
+        An emulator restore rewinds the frame counter, which on its own would look like
+        a new episode and wipe the places; restoring this after the emulator keeps them.
+        """
+        return {"detector": self.detector.get_state(), "frame": self._frame}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self.detector.set_state(state["detector"])
+        self._frame = int(state["frame"])
+
 
 def _with_any_door(atoms: list[str]) -> list[str]:
     """Add ``(a-door-open)``, the goal, when either door is open."""
