@@ -1,24 +1,31 @@
-"""Montezuma's Revenge, room 1: the learning curves of the PRL paper's Figure 5.
+"""Montezuma's Revenge, room 1: methods x protocols x seeds, judged by greedy games.
 
-Trains each method with the same agent-step budget and seeds, logs the extrinsic reward
-of every *game* (from the env's real reset to the door opened, game over or the time
-limit; a lost life ends a controller episode, not a game), and writes:
+Each run trains one method under one training protocol on one seed, and measures the
+*policy* the only honest way: whole games from real resets, greedy, sticky actions on,
+no restores (a curve of ``--eval-games`` games every ``--eval-freq`` steps, and
+``--final-eval-games`` at the end, greedy and at ε = 0.05). Training games are logged too
+(one CSV row per game: real reset to door, game over or time limit).
 
-- benchmarks/results/montezuma_games.csv: one row per game;
-- benchmarks/results/montezuma.png: average reward over a 100-game window vs games;
-- benchmarks/results/montezuma_summary.json: one record per method and seed.
+Methods: ``prl-dqn`` (stock SB3 DQN on the PRL env), ``prl-eps`` (sb3_prl.PRLDQN: ε per
+subgoal), ``dqn`` (flat DQN, extrinsic reward, one game per episode), ``hdqn`` and
+``sorl-style`` (sb3_prl.HDQN, learned or planner-proposing meta-controller).
+Protocols: ``standard`` (every attempt follows the game) and ``curriculum``
+(sb3_prl.curriculum.SubgoalCurriculum: archived starts per subgoal; every step counts).
 
-Methods: ``prl-dqn`` (stock SB3 DQN on the PRL-wrapped env), ``dqn`` (flat DQN on the
-same RAM observation, extrinsic reward, a game is one episode), ``hdqn`` and
-``sorl-style`` (sb3_prl.HDQN with a learned or a planner-proposing meta-controller).
+Each run writes, as it goes, under ``--out-dir`` (benchmarks/results/montezuma/):
+``<run>_games.csv`` (a row per training game), ``<run>_eval.csv`` (the greedy curve) and,
+when it ends, ``<run>.json``. ``--summarize`` merges every run there into
+benchmarks/results/montezuma_summary.json and draws montezuma_eval.png (greedy door rate
+vs steps) and montezuma_train.png (100-game average training reward vs games), the mean
+over seeds with a min-max band. Two runs at once on 2 cores::
 
-CPU run (RAM observation, MLP)::
-
-    python benchmarks/montezuma.py --methods prl-dqn,dqn --steps 1000000
+    python benchmarks/montezuma.py --methods prl-eps --protocols curriculum --seeds 0 &
+    python benchmarks/montezuma.py --methods prl-eps --protocols curriculum --seeds 1 &
+    wait; python benchmarks/montezuma.py --summarize
 
 Pixel run (84x84 frames, NatureCNN; for a GPU)::
 
-    python benchmarks/montezuma.py --obs pixels --device cuda
+    python benchmarks/montezuma.py --obs pixels --device cuda --methods prl-eps
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ import csv
 import json
 import sys
 import time
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +47,10 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from sb3_prl.callbacks import SubgoalMetricsCallback
+from sb3_prl.curriculum import SubgoalCurriculum
+from sb3_prl.dqn import PRLDQN
 from sb3_prl.envs.montezuma import make_montezuma_env
+from sb3_prl.evaluation import evaluate_games
 
 RESULTS = Path(__file__).resolve().parent / "results"
 WINDOW = 100
@@ -48,7 +58,8 @@ WINDOW = 100
 
 @dataclass
 class Args:
-    methods: str = "prl-dqn,dqn"
+    methods: str = "prl-eps"
+    protocols: str = "curriculum"
     seeds: str = "0"
     steps: int = 1_000_000
     obs: str = "ram"  # "ram" (CPU, MLP) or "pixels" (NatureCNN, for a GPU)
@@ -56,38 +67,55 @@ class Args:
     device: str = "auto"
     repeat_action_probability: float = 0.25  # ALE/MontezumaRevenge-v5's default
     frameskip: int = 4
-    max_num_frames_per_episode: int = 108_000  # ALE v5's default: 27,000 agent steps a game
+    max_game_steps: int = 27_000  # ALE v5's 108,000 frames, counted from the real reset
     max_subgoal_steps: int = 200
     learning_rate: float = 1e-4
     buffer_size: int = 200_000
     learning_starts: int = 10_000
-    exploration_fraction: float = 0.2
-    exploration_final_eps: float = 0.05
+    batch_size: int = 64
     gamma: float = 0.99
-    out_dir: str = str(RESULTS)
-    tag: str = ""  # appended to the output file names
+    exploration_fraction: float = 0.2  # DQN's global schedule (prl-dqn, dqn, h-DQN)
+    exploration_final_eps: float = 0.05
+    anneal_attempts: int = 500  # prl-eps: attempts over which a subgoal's ε anneals
+    restore_prob: float = 0.5  # curriculum: after a failure, restore an archived start
+    restart_prob: float = 0.0  # curriculum: after a failure, restart the game
+    rehearsal: float = 0.1  # curriculum: weight floor of a mastered subgoal
+    eval_freq: int = 25_000
+    eval_games: int = 10
+    final_eval_games: int = 100
+    eval_max_game_steps: int = 2_000  # a greedy game opens a door in ~320 steps or not at all
+    out_dir: str = str(RESULTS / "montezuma")
     threads: int = 1  # torch threads: one is fastest for these small nets on 2 cores
+    summarize: bool = False
 
 
-def make_env(method: str, args: Args) -> gym.Env:
-    ale_kwargs = {
-        "repeat_action_probability": args.repeat_action_probability,
-        "frameskip": args.frameskip,
-        "max_num_frames_per_episode": args.max_num_frames_per_episode,
-    }
+def make_env(method: str, protocol: str, args: Args, *, evaluation: bool = False) -> gym.Env:
     common: dict[str, Any] = {
         "obs": args.obs,
         "detector": args.detector,
-        "ale_kwargs": ale_kwargs,
+        "ale_kwargs": {
+            "repeat_action_probability": args.repeat_action_probability,
+            "frameskip": args.frameskip,
+            "max_num_frames_per_episode": args.max_game_steps * args.frameskip,
+        },
         "scale_ram": True,
         "max_subgoal_steps": args.max_subgoal_steps,
+        "max_game_steps": args.eval_max_game_steps if evaluation else args.max_game_steps,
     }
     if method == "dqn":
         # The same game and observation, extrinsic reward only, one game per episode;
         # the wrapper is kept only to end the game at the door as PRL's games end.
         env = make_montezuma_env(**common, reward_mode="extrinsic", end_on_subgoal=False)
         return FilterObservation(env, ["observation"])
-    return make_montezuma_env(**common)
+    env = make_montezuma_env(**common)
+    if protocol == "curriculum" and not evaluation:
+        env = SubgoalCurriculum(
+            env,
+            restore_prob=args.restore_prob,
+            restart_prob=args.restart_prob,
+            rehearsal=args.rehearsal,
+        )
+    return env
 
 
 def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
@@ -95,7 +123,7 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         "learning_rate": args.learning_rate,
         "buffer_size": args.buffer_size,
         "learning_starts": args.learning_starts,
-        "batch_size": 64,
+        "batch_size": args.batch_size,
         "gamma": args.gamma,
         "train_freq": 4,
         "target_update_interval": 2_000,
@@ -105,6 +133,9 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         "device": args.device,
         "policy_kwargs": {"net_arch": [256, 256]} if args.obs == "ram" else {},
     }
+    if method == "prl-eps":
+        exploration = {"anneal_attempts": args.anneal_attempts}
+        return PRLDQN("MultiInputPolicy", env, subgoal_exploration=exploration, **hyper)
     if method in ("prl-dqn", "dqn"):
         return DQN("MultiInputPolicy", env, **hyper)
     from sb3_prl.hdqn import HDQN
@@ -113,42 +144,88 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
     return HDQN("HDQNPolicy", env, meta=meta, **hyper)
 
 
-class GameLog(BaseCallback):
-    """Writes one CSV row per finished game as it happens: a crash loses nothing."""
+class EpsilonGreedy:
+    """A model's greedy action, replaced by a random one with probability ``eps``."""
 
-    def __init__(self, writer: Any, handle: Any, method: str, seed: int) -> None:
+    def __init__(self, model: Any, eps: float, seed: int = 0) -> None:
+        self.model, self.eps = model, eps
+        self._rng = np.random.default_rng(seed)
+
+    def predict(self, obs: Any, deterministic: bool = True) -> tuple[Any, None]:
+        action, _ = self.model.predict(obs, deterministic=True)
+        if self._rng.random() < self.eps:
+            action = np.array(self.model.action_space.sample())
+        return action, None
+
+    def __getattr__(self, name: str) -> Any:  # HDQN's set_subgoal and the like
+        return getattr(self.model, name)
+
+
+class Progress(BaseCallback):
+    """Logs training games and the greedy curve to CSV as they come: a crash loses nothing."""
+
+    def __init__(self, run: str, args: Args, eval_env: gym.Env, out: Path) -> None:
         super().__init__()
-        self.writer, self.handle, self.method, self.seed = writer, handle, method, seed
+        self.args, self.eval_env = args, eval_env
+        self.games_file = (out / f"{run}_games.csv").open("w", newline="")
+        self.eval_file = (out / f"{run}_eval.csv").open("w", newline="")
+        self.games = csv.writer(self.games_file)
+        self.evals = csv.writer(self.eval_file)
+        self.games.writerow(["game", "step", "reward", "length", "success", "restores"])
+        self.evals.writerow(["step", "games", "door_rate", "mean_reward", "wall_s"])
         self.rewards: list[float] = []
         self.game_steps: list[int] = []
+        self.curve: list[dict[str, float]] = []
+        self.start = time.perf_counter()
+        self.eval_s = 0.0
+        self.run = run
 
     def _on_step(self) -> bool:
         for info in self.locals["infos"]:
             game = info.get("game_episode")
-            if game is None:
-                continue
-            self.rewards.append(float(game["r"]))
-            self.game_steps.append(self.num_timesteps)
-            self.writer.writerow(
-                [
-                    self.method,
-                    self.seed,
-                    len(self.rewards),
-                    self.num_timesteps,
-                    game["r"],
-                    game["l"],
-                    int(game["is_success"]),
-                ]
-            )
-            self.handle.flush()
-            if len(self.rewards) % 50 == 0:
-                recent = np.mean(self.rewards[-WINDOW:])
-                print(
-                    f"  {self.method} seed {self.seed}: game {len(self.rewards)}, "
-                    f"step {self.num_timesteps}, avg reward (last {WINDOW}) {recent:.1f}",
-                    flush=True,
+            if game is not None:
+                self.rewards.append(float(game["r"]))
+                self.game_steps.append(self.num_timesteps)
+                self.games.writerow(
+                    [
+                        len(self.rewards),
+                        self.num_timesteps,
+                        game["r"],
+                        game["l"],
+                        int(game["is_success"]),
+                        game.get("restores", 0),
+                    ]
                 )
+                self.games_file.flush()
+        if self.num_timesteps % self.args.eval_freq == 0:
+            self.evaluate()
         return True
+
+    def evaluate(self) -> None:
+        began = time.perf_counter()
+        result = evaluate_games(self.model, self.eval_env, self.args.eval_games, seed=None)
+        self.eval_s += time.perf_counter() - began
+        point = {
+            "step": self.num_timesteps,
+            "door_rate": result.success_rate,
+            "mean_reward": result.mean_reward,
+        }
+        self.curve.append(point)
+        wall = round(time.perf_counter() - self.start)
+        self.evals.writerow(
+            [self.num_timesteps, self.args.eval_games, *list(point.values())[1:], wall]
+        )
+        self.eval_file.flush()
+        recent = np.mean(self.rewards[-WINDOW:]) if self.rewards else 0.0
+        print(
+            f"  {self.run}: step {self.num_timesteps}, games {len(self.rewards)}, train avg "
+            f"{recent:.1f}, greedy door rate {result.success_rate:.0%}, wall {wall} s",
+            flush=True,
+        )
+
+    def _on_training_end(self) -> None:
+        self.games_file.close()
+        self.eval_file.close()
 
 
 def first_reaching(rewards: list[float], threshold: float) -> int | None:
@@ -159,98 +236,138 @@ def first_reaching(rewards: list[float], threshold: float) -> int | None:
     return None
 
 
-def run(method: str, seed: int, args: Args, writer: Any, handle: Any) -> dict[str, Any]:
-    env = make_env(method, args)
+def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[str, Any]:
+    name = f"{method}_{protocol}_s{seed}"
+    env = make_env(method, protocol, args)
+    eval_env = make_env(method, protocol, args, evaluation=True)
+    eval_env.reset(seed=10_000 + seed)  # the eval games' own stream, apart from training
     model = make_model(method, env, args, seed)
-    log = GameLog(writer, handle, method, seed)
+    progress = Progress(name, args, eval_env, out)
     metrics = SubgoalMetricsCallback()
     start = time.perf_counter()
-    model.learn(args.steps, callback=CallbackList([log, metrics]))
-    wall_s = time.perf_counter() - start
-    rewards = log.rewards
+    model.learn(args.steps, callback=CallbackList([progress, metrics]))
+    train_s = time.perf_counter() - start - progress.eval_s
+    greedy = evaluate_games(model, eval_env, args.final_eval_games, seed=None)
+    noisy = evaluate_games(
+        EpsilonGreedy(model, 0.05, seed), eval_env, args.final_eval_games, seed=None
+    )
+    rewards = progress.rewards
     to_400 = first_reaching(rewards, 400)
-    return {
+    curriculum = env if isinstance(env, SubgoalCurriculum) else None
+    record = {
         "method": method,
+        "protocol": protocol,
         "seed": seed,
-        "episodes": len(rewards),
         "steps": args.steps,
-        "wall_s": round(wall_s, 1),
+        "episodes": len(rewards),
         "episodes_to_100": first_reaching(rewards, 100),
         "episodes_to_400": to_400,
-        "steps_to_400": log.game_steps[to_400 - 1] if to_400 else None,
+        "steps_to_400": progress.game_steps[to_400 - 1] if to_400 else None,
         "final_avg_reward": float(np.mean(rewards[-WINDOW:])) if rewards else 0.0,
-        "max_reward": max(rewards, default=0.0),
+        "eval_success": greedy.success_rate,
+        "eval_mean_reward": greedy.mean_reward,
+        "eval_success_eps005": noisy.success_rate,
+        "eval_games": args.final_eval_games,
+        "eval_subgoal_success": greedy.subgoal_success,
+        "eval_curve": progress.curve,
+        "restores": curriculum.restores if curriculum else 0,
+        "starts": dict(curriculum.starts) if curriculum else {},
+        "wall_s": round(time.perf_counter() - start, 1),
+        "train_s": round(train_s, 1),
+        "steps_per_s": round(args.steps / train_s, 1),
         "subgoals": metrics.summary() if method != "dqn" else {},
-        "settings": {
-            "obs": args.obs,
-            "detector": args.detector,
-            "repeat_action_probability": args.repeat_action_probability,
-            "frameskip": args.frameskip,
-            "max_num_frames_per_episode": args.max_num_frames_per_episode,
-            "max_subgoal_steps": args.max_subgoal_steps,
-        },
-        "episode_note": "an episode is one game: real reset to door opened, game over "
-        "or time limit; lost lives end controller episodes, not games",
+        "exploration": model.subgoal_exploration.summary() if method == "prl-eps" else {},
+        "settings": asdict(args),
+        "note": "eval: whole games from real resets, sticky actions on, no restores, a game "
+        f"capped at {args.eval_max_game_steps} steps; training episodes are games (real "
+        "reset to door, game over or time limit), restores included in their rewards",
         "command": "python benchmarks/montezuma.py " + " ".join(sys.argv[1:]),
     }
+    tmp = out / f"{name}.json.tmp"
+    tmp.write_text(json.dumps(record, indent=2))
+    tmp.replace(out / f"{name}.json")
+    env.close()
+    eval_env.close()
+    return record
 
 
-def plot(csv_path: Path, png_path: Path) -> None:
+def summarize(out: Path) -> list[dict[str, Any]]:
+    """Merge every finished run into one summary, a table and two PNGs."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import pandas as pd
 
-    games = pd.read_csv(csv_path)
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for (method, seed), group in games.groupby(["method", "seed"]):
-        avg = group["reward"].rolling(WINDOW, min_periods=1).mean()
-        ax.plot(group["game"], avg, label=f"{method} (seed {seed})")
-    ax.set_xlabel("episodes (games)")
-    ax.set_ylabel(f"average training reward ({WINDOW}-game window)")
-    ax.set_title("Montezuma's Revenge, room 1")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(png_path, dpi=110)
-    plt.close(fig)
+    records = [json.loads(p.read_text()) for p in sorted(out.glob("*.json"))]
+    (out.parent / "montezuma_summary.json").write_text(json.dumps(records, indent=2))
+    print(
+        f"{'method':<11}{'protocol':<12}{'seed':>5}{'steps':>9}{'games':>7}{'to 400':>8}"
+        f"{'final avg':>10}{'greedy':>8}{'eps .05':>8}{'restores':>9}{'steps/s':>8}"
+    )
+    for r in records:
+        print(
+            f"{r['method']:<11}{r['protocol']:<12}{r['seed']:>5}{r['steps']:>9}{r['episodes']:>7}"
+            f"{r['episodes_to_400'] or '-':>8}{r['final_avg_reward']:>10.1f}"
+            f"{r['eval_success']:>8.0%}{r['eval_success_eps005']:>8.0%}{r['restores']:>9}"
+            f"{r['steps_per_s']:>8.0f}"
+        )
+    for kind, x, y, xlabel, ylabel in (
+        ("eval", "step", "door_rate", "agent steps", "greedy games opening a door"),
+        ("train", "game", "avg", "training games", f"{WINDOW}-game average training reward"),
+    ):
+        fig, ax = plt.subplots(figsize=(7, 4))
+        groups: dict[str, list[pd.Series]] = {}
+        for path in sorted(out.glob(f"*_{'eval' if kind == 'eval' else 'games'}.csv")):
+            method, protocol, _seed = path.stem.rsplit("_", 1)[0].split("_")
+            frame = pd.read_csv(path)
+            if frame.empty:
+                continue
+            if kind == "train":
+                frame["avg"] = frame["reward"].rolling(WINDOW, min_periods=1).mean()
+            groups.setdefault(f"{method} ({protocol})", []).append(frame.set_index(x)[y])
+        for label, series in groups.items():
+            table = pd.concat(series, axis=1).sort_index().ffill()
+            ax.plot(table.index, table.mean(axis=1), label=f"{label}, {len(series)} seeds")
+            ax.fill_between(table.index, table.min(axis=1), table.max(axis=1), alpha=0.2)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title("Montezuma's Revenge, room 1 (mean over seeds, min-max band)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out.parent / f"montezuma_{kind}.png", dpi=110)
+        plt.close(fig)
+    print(f"wrote {out.parent}/montezuma_summary.json, montezuma_eval.png and montezuma_train.png")
+    return records
 
 
 def main(args: Args) -> None:
     torch.set_num_threads(args.threads)
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    suffix = f"_{args.tag}" if args.tag else ""
-    csv_path = out / f"montezuma_games{suffix}.csv"
-    summary_path = out / f"montezuma_summary{suffix}.json"
-    records = []
-    with csv_path.open("w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["method", "seed", "game", "step", "reward", "length", "success"])
-        for method in args.methods.split(","):
+    if args.summarize:
+        summarize(out)
+        return
+    for method in args.methods.split(","):
+        for protocol in args.protocols.split(","):
             for seed in (int(s) for s in args.seeds.split(",")):
-                print(f"{method}, seed {seed}: {args.steps} steps", flush=True)
-                records.append(run(method, seed, args, writer, handle))
-                tmp = summary_path.with_suffix(".tmp")
-                tmp.write_text(json.dumps(records, indent=2))
-                tmp.replace(summary_path)  # written after every run: a crash keeps the rest
-    plot(csv_path, out / f"montezuma{suffix}.png")
-    print(
-        f"\n{'method':<12}{'seed':>5}{'games':>7}{'to 100':>8}{'to 400':>8}{'final avg':>11}"
-        f"{'wall s':>8}"
-    )
-    for r in records:
-        print(
-            f"{r['method']:<12}{r['seed']:>5}{r['episodes']:>7}{r['episodes_to_100'] or '-':>8}"
-            f"{r['episodes_to_400'] or '-':>8}{r['final_avg_reward']:>11.1f}{r['wall_s']:>8.0f}"
-        )
-    print(f"wrote {csv_path}, {summary_path} and the PNG")
+                print(f"{method}, {protocol}, seed {seed}: {args.steps} steps", flush=True)
+                r = run(method, protocol, seed, args, out)
+                print(
+                    f"{method} {protocol} seed {seed}: greedy door rate {r['eval_success']:.0%}"
+                    f" (eps 0.05: {r['eval_success_eps005']:.0%}), {r['episodes']} games, "
+                    f"{r['restores']} restores, {r['steps_per_s']:.0f} steps/s",
+                    flush=True,
+                )
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     for f in fields(Args):
-        parser.add_argument(
-            f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default
-        )
+        if isinstance(f.default, bool):
+            parser.add_argument(f"--{f.name.replace('_', '-')}", action="store_true")
+        else:
+            parser.add_argument(
+                f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default
+            )
     main(Args(**vars(parser.parse_args())))

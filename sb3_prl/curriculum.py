@@ -74,7 +74,7 @@ class SubgoalCurriculum(gym.Wrapper):
                 f"returns the PRL env's observation), got {env}"
             )
         assert prl is not None
-        if not (0.0 <= restore_prob and 0.0 <= restart_prob and restore_prob + restart_prob <= 1):
+        if min(restore_prob, restart_prob) < 0 or restore_prob + restart_prob > 1:
             raise ValueError(
                 "restore_prob and restart_prob must be >= 0 with a sum <= 1, got "
                 f"{restore_prob} and {restart_prob}"

@@ -70,7 +70,9 @@ class PRLDQN(DQN):
             action[i] = self.action_space.sample()
         return action, state
 
-    def _update_info_buffer(self, infos: list[dict[str, Any]], dones: np.ndarray | None = None) -> None:
+    def _update_info_buffer(
+        self, infos: list[dict[str, Any]], dones: np.ndarray | None = None
+    ) -> None:
         super()._update_info_buffer(infos, dones)
         if self.subgoal_exploration is None or self._last_obs is None:
             return
