@@ -20,6 +20,7 @@ pytest.importorskip("ale_py")
 
 from sb3_prl.domains import domain_files
 from sb3_prl.envs.montezuma import (
+    ALIVE_STATUSES,
     PLACES,
     RAM_BYTES,
     MontezumaAtoms,
@@ -259,6 +260,107 @@ def test_a_lost_life_shows_as_dead_then_respawns_with_the_key(detector: str) -> 
         "(move start-platform left-door)",
         "(open-door left-door)",
     ]
+
+
+DOWN, LEFT = 5, 4
+TO_LEFT_CONVEYOR = [DOWN] * 12  # down the middle ladder; the conveyor carries it left
+
+
+def ram_dead(ram: np.ndarray) -> bool:
+    """The game's own death: the dying counter runs or the sprite is not a living one."""
+    return bool(ram[RAM_BYTES["dying"]]) or ram[RAM_BYTES["player_status"]] not in ALIVE_STATUSES
+
+
+@dataclass
+class Death:
+    """The atoms and RAM after each action of a fatal sequence, split at the death."""
+
+    atoms: list[list[str]]
+    ram: list[np.ndarray]
+
+    @property
+    def dead(self) -> range:
+        """The indices of the first death's frames (the game's own, from RAM)."""
+        first = next((i for i, ram in enumerate(self.ram) if ram_dead(ram)), len(self.ram))
+        end = next((i for i in range(first, len(self.ram)) if not ram_dead(self.ram[i])), None)
+        return range(first, len(self.ram) if end is None else end)
+
+    @property
+    def respawn(self) -> int:
+        """The index of the first living frame after the death."""
+        return self.dead.stop
+
+
+def die(detector: str, actions: list[int], then: int, steps: int = 12) -> Death:
+    """Play ``actions`` from a fresh game, then ``then`` until ``steps`` past the respawn."""
+    env = base_env()
+    env.reset(seed=PATH["seed"])
+    ale = env.unwrapped.ale
+    atoms = MontezumaAtoms(detector)
+    seen = Death([atoms(env)], [ale.getRAM()])
+    for action in actions:
+        env.step(action)
+        seen.atoms.append(atoms(env))
+        seen.ram.append(ale.getRAM())
+    while seen.respawn == len(seen.ram) or len(seen.ram) < seen.respawn + steps:
+        env.step(then)
+        seen.atoms.append(atoms(env))
+        seen.ram.append(ale.getRAM())
+        assert len(seen.ram) < 400, "no death"
+    env.close()
+    return seen
+
+
+@pytest.mark.parametrize("detector", ["ram"])
+def test_a_fall_off_the_left_conveyor_respawns_at_the_start_platform(detector: str) -> None:
+    """The respawn is first seen on the ladder below the start platform (DOWN held), in
+    no rectangle: the place must be the start platform at once, not the place of the
+    death held until the climb down reaches the conveyors."""
+    seen = die(detector, TO_LEFT_CONVEYOR + [LEFT] * 8, then=DOWN)
+    first_dead, respawn = seen.dead[0], seen.respawn
+    assert place(seen.atoms[first_dead - 1]) == "left-conveyor"
+    assert seen.ram[first_dead][RAM_BYTES["player_y"]] == 148  # the fall ends on the floor
+    assert seen.ram[respawn][RAM_BYTES["lives"]] == seen.ram[0][RAM_BYTES["lives"]] - 1
+    for atoms in seen.atoms[first_dead:respawn]:
+        assert "(dead)" in atoms and "(alive)" not in atoms
+        assert place(atoms) == "left-conveyor"  # the floor it fell to never counts
+    ram = seen.ram[respawn]
+    assert (ram[RAM_BYTES["player_x"]], ram[RAM_BYTES["player_y"]]) == (77, 225)
+    assert set(seen.atoms[respawn]) == {"(at start-platform)", "(alive)", "(key-available)"}
+    # Down the ladder: the start platform until the conveyor level is reached.
+    bottom = next(i for i in range(respawn, len(seen.ram)) if seen.ram[i][43] == 192)
+    assert {place(a) for a in seen.atoms[respawn:bottom]} == {"start-platform"}
+    assert place(seen.atoms[bottom]) == "middle-ladder-bottom"
+
+
+@pytest.mark.parametrize("detector", ["ram"])
+def test_a_snapshot_taken_mid_death_still_respawns_at_the_start_platform(detector: str) -> None:
+    """The atoms' state knows a death is under way: restored after the respawn has been
+    seen once, a snapshot from the animation must see it again."""
+    env = base_env()
+    env.reset(seed=PATH["seed"])
+    ale = env.unwrapped.ale
+    atoms = MontezumaAtoms(detector)
+    for action in TO_LEFT_CONVEYOR + [LEFT] * 8:
+        env.step(action)
+        atoms(env)
+    assert "(dead)" in atoms(env)
+    while ram_dead(ale.getRAM()):  # the last frame of the animation is the hard one
+        emulator, state = ale.cloneState(), atoms.get_state()
+        env.step(DOWN)
+        first = [atoms(env)]
+    for _ in range(6):  # DOWN held: the respawn is seen on the ladder, in no rectangle
+        env.step(DOWN)
+        first.append(atoms(env))
+    assert {"(at start-platform)", "(alive)"} <= set(first[0])
+    ale.restoreState(emulator)
+    atoms.set_state(state)
+    again = []
+    for _ in first:
+        env.step(DOWN)
+        again.append(atoms(env))
+    env.close()
+    assert again == first
 
 
 def test_atoms_read_the_emulator_whatever_the_observation() -> None:

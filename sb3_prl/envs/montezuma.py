@@ -10,7 +10,11 @@ The player's place is sticky (it changes only when another place is reached) and
 held while the player dies: a fall that ends on the lower floor must not count as
 reaching it. During the death animation the atom ``(dead)`` replaces ``(alive)``, so the
 wrapper sees a life loss as a deviation, and the planner's ``respawn`` action takes the
-player back to the start platform with whatever it held, as the game does.
+player back to the start platform with whatever it held, as the game does. The first
+living frame after a death is set to :data:`RESPAWN_PLACE` outright: the game puts the
+player there, but with DOWN held it is already on the ladder below the platform (RAM
+(77, 225)) when first seen, outside every rectangle, where a sticky place would keep the
+place of the death for the whole climb down.
 """
 
 from __future__ import annotations
@@ -76,6 +80,9 @@ PLACES: dict[str, Rect] = {
 }
 """Place -> (x0, y0, x1, y1) in RAM coordinates, inclusive. Gaps between rectangles are
 deliberate: a place is reached on arrival, not while passing its edge in mid-air."""
+
+RESPAWN_PLACE = "(at start-platform)"
+"""Where room 1 puts the player back after a lost life (the domain's ``respawn`` too)."""
 
 KEY_AND_DOOR_FLAGS: dict[str, Flag] = {
     "(has-key)": Flag(RAM_BYTES["inventory"], 0x02, True),
@@ -143,7 +150,7 @@ def make_pixel_detector() -> PixelDetector:
     )
 
 
-_DYING, _STATUS = RAM_BYTES["dying"], RAM_BYTES["player_status"]
+_ROOM, _DYING, _STATUS = RAM_BYTES["room"], RAM_BYTES["dying"], RAM_BYTES["player_status"]
 
 
 class MontezumaAtoms:
@@ -173,6 +180,7 @@ class MontezumaAtoms:
         self._env: gym.Env | None = None
         self._ale: Any = None
         self._frame = -1
+        self._dying = False  # seen dead last call: the next living frame is a respawn
 
     def __call__(self, env: gym.Env, obs: Any = None, info: Any = None) -> list[str]:
         if env is not self._env:  # env.unwrapped walks the wrapper chain: do it once
@@ -182,14 +190,19 @@ class MontezumaAtoms:
         frame = ale.getEpisodeFrameNumber()
         if frame < self._frame or self._frame < 0:
             self.detector.reset()
+            self._dying = False
         self._frame = frame
         buffer = self._buffer
         if self.kind == "ram":
             ale.getRAM(buffer)
-            atoms = self.detector.atoms(buffer)  # type: ignore[arg-type]
             # No single bit tells death apart (the last animation frame has dying == 0),
             # hence code rather than a Flag: the dying counter or a non-living sprite.
             dead = buffer[_DYING] != 0 or int(buffer[_STATUS]) not in ALIVE_STATUSES
+            if dead:
+                self._dying = True
+            elif self._dying:
+                self._respawned(int(buffer[_ROOM]))
+            atoms = self.detector.atoms(buffer)  # type: ignore[arg-type]
             atoms.append("(dead)" if dead else "(alive)")
             return _with_any_door(atoms)
         ale.getScreenRGB(buffer)
@@ -201,17 +214,30 @@ class MontezumaAtoms:
             atoms.remove("(key-available)")
         return _with_any_door(atoms)
 
+    def _respawned(self, room: int) -> None:
+        """The first living frame after a death: the player is back at the respawn place.
+
+        Set before the regions are read, so that a respawn seen on a rectangle agrees,
+        and one seen between rectangles (already on the ladder) does not keep the place
+        of the death. Only room 1 has the start platform; elsewhere the place is kept.
+        """
+        self._dying = False
+        if room == 1:
+            self.detector.places.place_of("player", RESPAWN_PLACE)
+
     def get_state(self) -> dict[str, Any]:
-        """The detector's sticky places and the frame seen last, for a snapshot.
+        """The detector's sticky places, the frame seen last and whether it was a death.
 
         An emulator restore rewinds the frame counter, which on its own would look like
         a new episode and wipe the places; restoring this after the emulator keeps them.
+        A snapshot taken mid-death must also know it, or the respawn would go unseen.
         """
-        return {"detector": self.detector.get_state(), "frame": self._frame}
+        return {"detector": self.detector.get_state(), "frame": self._frame, "dying": self._dying}
 
     def set_state(self, state: dict[str, Any]) -> None:
         self.detector.set_state(state["detector"])
         self._frame = int(state["frame"])
+        self._dying = bool(state["dying"])
 
 
 def _with_any_door(atoms: list[str]) -> list[str]:
