@@ -42,6 +42,7 @@ from stable_baselines3.dqn import DQN
 from stable_baselines3.dqn.policies import DQNPolicy, MultiInputPolicy, QNetwork
 from torch.nn import functional as F
 
+from sb3_prl.exploration import SubgoalExploration
 from sb3_prl.hdqn.policies import HDQNPolicy, check_goal_space
 
 SelfHDQN = TypeVar("SelfHDQN", bound="HDQN")
@@ -147,6 +148,9 @@ class HDQN(DQN):
         (default: ``target_update_interval``).
     :param meta_exploration_fraction: fraction of training over which the
         meta-controller's ε is annealed (default: ``exploration_fraction``).
+    :param subgoal_exploration: replace the rule above by a
+        :class:`~sb3_prl.exploration.SubgoalExploration` (or its keyword arguments), the
+        schedule PRLDQN uses: ε per desired goal, annealed by attempts and successes.
     :param meta_exploration_initial_eps: the meta-controller's first ε.
     :param meta_exploration_final_eps: the meta-controller's last ε.
     :param meta_net_arch: hidden layers of the meta Q-network (default ``[64, 64]``).
@@ -200,6 +204,7 @@ class HDQN(DQN):
         subgoals: list[str] | None = None,
         mask_subgoals: bool = True,
         subgoal_success_window: int = 50,
+        subgoal_exploration: SubgoalExploration | dict[str, Any] | None = None,
         meta_learning_rate: float | Schedule | None = None,
         meta_buffer_size: int = 50_000,
         meta_batch_size: int = 32,
@@ -257,6 +262,9 @@ class HDQN(DQN):
         self.meta = meta
         self.mask_subgoals = mask_subgoals
         self.subgoal_success_window = subgoal_success_window
+        if isinstance(subgoal_exploration, dict):
+            subgoal_exploration = SubgoalExploration(**subgoal_exploration)
+        self.subgoal_exploration = subgoal_exploration
         self.meta_learning_rate = (
             learning_rate if meta_learning_rate is None else meta_learning_rate
         )
@@ -538,6 +546,12 @@ class HDQN(DQN):
             return self.exploration_initial_eps
         return float(np.clip(1.0 - rate, self.exploration_final_eps, self.exploration_initial_eps))
 
+    def _controller_eps(self, index: int) -> float:
+        """ε of env ``index``'s current attempt, by whichever schedule is configured."""
+        if self.subgoal_exploration is not None and isinstance(self._last_obs, dict):
+            return self.subgoal_exploration.epsilon(self._last_obs["desired_goal"][index])
+        return self.subgoal_exploration_rate(self._current_subgoal[index])
+
     def _sample_action(
         self, learning_starts: int, action_noise: Any = None, n_envs: int = 1
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -548,7 +562,7 @@ class HDQN(DQN):
         action, _ = self.policy.predict(self._last_obs, deterministic=True)
         action = np.array(action).reshape(n_envs)
         for index in range(n_envs):
-            if np.random.rand() < self.subgoal_exploration_rate(self._current_subgoal[index]):
+            if np.random.rand() < self._controller_eps(index):
                 action[index] = self.action_space.sample()
         return action, action
 
@@ -562,6 +576,16 @@ class HDQN(DQN):
         dones: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
+        if self.subgoal_exploration is not None:
+            # Before SB3 moves _last_obs on: its desired goal is the ended attempt's.
+            assert isinstance(self._last_obs, dict)
+            for index, info in enumerate(infos):
+                if info.get("subgoal_outcome") in ENDED:
+                    self.subgoal_exploration.record(
+                        self._last_obs["desired_goal"][index],
+                        info["subgoal_outcome"] == "achieved",
+                        str(info.get("subgoal", "")),
+                    )
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
         for index, info in enumerate(infos):
             self._meta_return[index] += float(info.get("extrinsic_reward", 0.0))
@@ -612,7 +636,7 @@ class HDQN(DQN):
             polyak_update(
                 self.meta_q_net.parameters(), self.meta_q_net_target.parameters(), self.tau
             )
-        rates = [self.subgoal_exploration_rate(name) for name in self._current_subgoal]
+        rates = [self._controller_eps(index) for index in range(len(self._current_subgoal))]
         self.exploration_rate = float(np.mean(rates)) if rates else self.exploration_rate
         self.logger.record("rollout/exploration_rate", self.exploration_rate)
         self.logger.record("rollout/meta_exploration_rate", self.meta_exploration_rate)
