@@ -153,6 +153,11 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     :param max_game_steps: end a game (truncated) after this many steps since its real
         reset. Needed with snapshot restores (:meth:`get_state`), which rewind an
         emulator's own frame counter and so its time limit; None leaves it to the env.
+    :param hindsight: on a deviation, also report the subgoals of the other valid steps
+        the agent did instead (:meth:`hindsight_subgoals`) in ``info["hindsight_goals"]``
+        (desired-goal vectors) and ``info["hindsight_rewards"]`` (this step's reward under
+        each), for a replay buffer that stores the attempt again as their success
+        (:class:`sb3_prl.buffers.DictNStepReplayBuffer`). Off: info is as it always was.
     """
 
     def __init__(
@@ -178,6 +183,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         problem_fn: ProblemFn | None = None,
         task_cache_size: int = 64,
         max_game_steps: int | None = None,
+        hindsight: bool = False,
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self,
@@ -200,6 +206,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             problem_fn=problem_fn,
             task_cache_size=task_cache_size,
             max_game_steps=max_game_steps,
+            hindsight=hindsight,
         )
         gym.Wrapper.__init__(self, env)
         if reward_mode not in ("intrinsic", "extrinsic", "both"):
@@ -237,6 +244,9 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if max_game_steps is not None and max_game_steps < 1:
             raise ValueError(f"max_game_steps must be >= 1 or None, got {max_game_steps}")
         self.max_game_steps = max_game_steps
+        if hindsight and not end_on_subgoal:
+            raise ValueError("hindsight needs end_on_subgoal=True: an attempt must be an episode")
+        self.hindsight = hindsight
         self.end_on_subgoal = end_on_subgoal
         self.end_game_on_goal = end_game_on_goal
         self.on_unsolvable = on_unsolvable
@@ -391,6 +401,8 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         )
         achieved_goal = self.encode_state(state)
         desired_goal = self._desired.copy()
+        if self.hindsight and deviated:
+            self._report_hindsight(info, achieved_goal, float(extrinsic))
         if game_over:
             self._game_over = True
             info["game_episode"] = {
@@ -436,6 +448,24 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             subgoal = self._apply_subgoal_fn(subgoal)
         self._set(subgoal)
         return self._observation()
+
+    def hindsight_subgoals(self, state: State | None = None) -> list[Subgoal]:
+        """The subgoals of other valid steps that reaching ``state`` (default: now) achieved.
+
+        The U(a) of each ground action applicable where the attempt began that holds in
+        ``state`` and did not hold at the start: the agent did a valid step, only not the
+        planned one. A subgoal that already held is left out, so that standing still, or
+        facts that were true anyway, are never paid for (plain HER "future" goals are).
+        """
+        state = self._state if state is None else state
+        start = self._start_state
+        found = []
+        for action in self.task.actions:
+            if action.applicable(start):
+                subgoal = self._apply_subgoal_fn(action, start)
+                if subgoal.reached(state) and not subgoal.reached(start):
+                    found.append(subgoal)
+        return found
 
     def candidate_subgoals(self) -> list[str]:
         """The ground actions applicable now that start some optimal plan."""
@@ -495,8 +525,8 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self._observation(), {**self._info, **self._plan_info()}
 
     # ------------------------------------------------------------------ internals
-    def _apply_subgoal_fn(self, action: GroundAction) -> Subgoal:
-        made = self.subgoal_fn(action, self._state)
+    def _apply_subgoal_fn(self, action: GroundAction, state: State | None = None) -> Subgoal:
+        made = self.subgoal_fn(action, self._state if state is None else state)
         if not isinstance(made, Subgoal):
             positive, negative = made
             made = Subgoal(frozenset(positive), frozenset(negative), action)
@@ -512,6 +542,25 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._desired = self.encode_subgoal(subgoal)
         self._start_state = self._state
         self._subgoal_steps = 0
+
+    def _report_hindsight(
+        self, info: dict[str, Any], achieved_goal: np.ndarray, extrinsic: float
+    ) -> None:
+        """Put the deviation's hindsight goals, and its reward under each, into ``info``."""
+        known = self._fact_index.keys()
+        goals = {  # keyed by the vector: two actions with one subgoal give one goal
+            vector.tobytes(): vector
+            for vector in (
+                self.encode_subgoal(subgoal)
+                for subgoal in self.hindsight_subgoals()
+                if (subgoal.positive | subgoal.negative) <= known
+            )
+        }
+        if goals:
+            stacked = np.stack(list(goals.values()))
+            rewards = self.compute_reward(achieved_goal[None], stacked, info)
+            info["hindsight_goals"] = stacked
+            info["hindsight_rewards"] = rewards + self.extrinsic_weight * extrinsic
 
     def _load_layout(self, problem: str | Path) -> None:
         """Plan on the task of this layout's problem, grounding it only if it is new."""
