@@ -91,6 +91,34 @@ def test_missing_object_names_the_object_and_the_closest_ones(toy: GroundedTask)
         toy.state(["(at e)"])
 
 
+def test_an_object_with_no_close_match_lists_some_that_exist(toy: GroundedTask) -> None:
+    with pytest.raises(UnknownFactError, match=r"object 'zzzz'.*some that exist: a, b, c, d"):
+        toy.state(["(at zzzz)"])
+
+
+def test_a_missing_parenthesis_points_at_the_open_block_and_its_keyword(tmp_path: Path) -> None:
+    # Line 7 loses its last ")": the (and ...) precondition swallows the :effect on line 8.
+    broken = TOY_DOMAIN.replace("(adjacent ?from ?to))\n", "(adjacent ?from ?to)\n")
+    (tmp_path / "bad_domain.pddl").write_text(broken)
+    (tmp_path / "problem.pddl").write_text(TOY_PROBLEM)
+    with pytest.raises(PDDLError) as error:
+        GroundedTask(tmp_path / "bad_domain.pddl", tmp_path / "problem.pddl")
+    assert error.value.line == 7
+    assert str(error.value).endswith(
+        "bad_domain.pddl:7: missing closing parenthesis: the (and block that opens on line 7 "
+        "is still open at :effect on line 8"
+    )
+    # A section left open is named by its keyword where the next section starts.
+    broken = TOY_DOMAIN.replace("(lit ?c - cell))\n", "(lit ?c - cell)\n")
+    (tmp_path / "bad_domain.pddl").write_text(broken)
+    with pytest.raises(
+        PDDLError,
+        match=r"bad_domain.pddl:4: .*\(:predicates block that opens on line 4 is still open "
+        r"at \(:action on line 5",
+    ):
+        GroundedTask(tmp_path / "bad_domain.pddl", tmp_path / "problem.pddl")
+
+
 def test_false_static_fact_is_rejected_with_close_known_facts(toy: GroundedTask) -> None:
     with pytest.raises(UnknownFactError, match=r"'\(adjacent a d\)'.*closest known facts"):
         toy.state(["(adjacent a d)"])
@@ -99,7 +127,8 @@ def test_false_static_fact_is_rejected_with_close_known_facts(toy: GroundedTask)
 @pytest.mark.parametrize(
     ("which", "text", "line", "cause"),
     [
-        ("domain", TOY_DOMAIN.replace("(at ?to) (not", "(at ?to (not"), 1, "parenthesis"),
+        # The block left open, not the file's first line: here the action around the slip.
+        ("domain", TOY_DOMAIN.replace("(at ?to) (not", "(at ?to (not"), 5, "(:action move block"),
         ("domain", TOY_DOMAIN.replace(":action light", ":actoin light"), 9, "actoin"),
         ("problem", TOY_PROBLEM.replace("(:goal", "(:gaol"), 6, "gaol"),
         ("problem", TOY_PROBLEM + ")", 7, "Unexpected token"),

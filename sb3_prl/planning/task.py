@@ -50,18 +50,68 @@ def normalize_fact(atom: str) -> str:
     return "(" + " ".join(words) + ")"
 
 
+# Blocks that open directly inside (define ...), and the keywords of an action's body.
+_SECTIONS = {
+    "requirements",
+    "types",
+    "constants",
+    "predicates",
+    "functions",
+    "action",
+    "durative-action",
+    "derived",
+    "objects",
+    "init",
+    "goal",
+    "metric",
+    "domain",
+}
+_ACTION_PARTS = {"parameters", "precondition", "effect", "vars", "duration", "condition"}
+_TOKEN = re.compile(r"[()]|[^\s()]+")
+
+
+def _unclosed_block(text: str) -> tuple[int, str] | None:
+    """Where a missing ``)`` is: the innermost block still open where the structure says it
+    must be closed (a section that opens inside another block, an action keyword outside
+    its action, or the end of the file). Returns (its opening line, a description)."""
+    stack: list[tuple[int, list[str]]] = []  # (line, its first tokens) of each open block
+    for number, line in enumerate(text.splitlines(), start=1):
+        tokens = _TOKEN.findall(line.partition(";")[0].lower())
+        for i, token in enumerate(tokens):
+            if token == "(":
+                following = [t for t in tokens[i + 1 : i + 3] if t not in ("(", ")")]
+                opens_block = i + 1 < len(tokens) and tokens[i + 1] not in ("(", ")")
+                head = following[0] if following and opens_block else ""
+                if head.startswith(":") and head[1:] in _SECTIONS and len(stack) > 1:
+                    return _described(stack[-1], f"(:{head[1:]}", number)
+                stack.append((number, following if head else []))
+            elif token == ")":
+                if stack:
+                    stack.pop()
+            elif token.startswith(":") and token[1:] in _ACTION_PARTS and stack:
+                parent = stack[-1][1][:1]
+                if parent and parent[0] not in (":action", ":durative-action", ":derived"):
+                    return _described(stack[-1], token, number)
+    if stack:
+        line, head = stack[-1]
+        return line, f"the ({' '.join(head)} block that opens on line {line} is never closed"
+    return None
+
+
+def _described(block: tuple[int, list[str]], reached: str, number: int) -> tuple[int, str]:
+    line, head = block
+    return line, (
+        f"the ({' '.join(head)} block that opens on line {line} is still open at "
+        f"{reached} on line {number}"
+    )
+
+
 def _locate(text: str, message: str) -> int | None:
     """Best-effort 1-based line of a parse error, from pyperplan's message and the text."""
     lines = [line.partition(";")[0] for line in text.splitlines()]
     if "closing parenthesis" in message:
-        open_lines: list[int] = []
-        for number, line in enumerate(lines, start=1):
-            for char in line:
-                if char == "(":
-                    open_lines.append(number)
-                elif char == ")" and open_lines:
-                    open_lines.pop()
-        return open_lines[0] if open_lines else None
+        found = _unclosed_block(text)
+        return found[0] if found else None
     if "unexpected token" in message.lower():
         depth = 0
         for number, line in enumerate(lines, start=1):
@@ -95,6 +145,11 @@ def _unknown_keyword(text: str) -> str | None:
 
 def _cause(error: Exception, text: str) -> str:
     cause = str(error) or type(error).__name__
+    body = "".join(line.partition(";")[0] for line in text.splitlines())
+    if "closing parenthesis" in cause or body.count("(") > body.count(")"):
+        found = _unclosed_block(text)
+        if found:
+            return f"missing closing parenthesis: {found[1]}"
     if "keyword" in cause.lower():
         keyword = _unknown_keyword(text)
         if keyword:
@@ -230,15 +285,15 @@ class GroundedTask:
             )
         missing = [arg for arg in args if arg not in self.object_names]
         if missing:
-            close = difflib.get_close_matches(missing[0], sorted(self.object_names), n=3)
             raise UnknownFactError(
                 f"atom {atom!r}: object {missing[0]!r} is not declared in {self.problem_file}; "
-                f"closest objects: {close}"
+                + _suggest(missing[0], sorted(self.object_names), "objects")
             )
-        close = difflib.get_close_matches(fact, self.facts, n=3)
+        same_predicate = [f for f in self.facts if f.startswith(f"({name} ") or f == fact]
         raise UnknownFactError(
             f"atom {atom!r} is not a fact of the grounded task {where} "
-            f"(wrong arity or types, or a static fact that is false); closest known facts: {close}"
+            "(wrong arity or types, or a static fact that is false); "
+            + _suggest(fact, same_predicate or list(self.facts), "known facts")
         )
 
     def __repr__(self) -> str:
@@ -246,6 +301,19 @@ class GroundedTask:
             f"GroundedTask({self.domain_file.name}, {self.problem_file.name}: "
             f"{len(self.facts)} facts, {len(self.actions)} actions)"
         )
+
+
+def _suggest(name: str, known: list[str], what: str, shown: int = 8) -> str:
+    """The closest of ``known`` to ``name``, or, when none is close, a few that exist: an
+    empty list of suggestions tells a user nothing."""
+    close = difflib.get_close_matches(name, known, n=3) or difflib.get_close_matches(
+        name, known, n=3, cutoff=0.3
+    )
+    if close:
+        return f"closest {what}: {close}"
+    more = ", ..." if len(known) > shown else ""
+    some = ", ".join(known[:shown])
+    return f"none of the {len(known)} {what} is close; some that exist: {some}{more}"
 
 
 def _init_strings(problem: Problem) -> list[str]:
