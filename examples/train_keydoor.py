@@ -16,6 +16,7 @@ from stable_baselines3.common.monitor import Monitor
 
 from sb3_prl import PlannerGuidedWrapper, domain_files
 from sb3_prl.evaluation import evaluate_games
+from sb3_prl.zoo import zoo_hyperparams
 
 
 @dataclass
@@ -49,18 +50,10 @@ def make_env(planner: str) -> gym.Env:
 
 def main(args: Args) -> None:
     env = make_env(args.planner)
-    model = DQN(
-        "MultiInputPolicy",  # stock SB3, unchanged
-        env,
-        gamma=0.9,
-        learning_rate=1e-3,
-        learning_starts=500,
-        exploration_fraction=0.3,
-        exploration_final_eps=0.05,
-        target_update_interval=500,
-        policy_kwargs={"net_arch": [64, 64]},
-        seed=args.seed,
-    )
+    # The hyperparameters live in one place, zoo_configs/dqn.yml (rl-zoo and
+    # `sb3-prl train` read it too): gamma 0.9, as subgoals are a few steps away.
+    hyperparams = zoo_hyperparams("sb3_prl/KeyDoor-PRL-v0", "dqn")
+    model = DQN("MultiInputPolicy", env, seed=args.seed, **hyperparams)  # stock SB3
     model.learn(args.total_timesteps)
     result = evaluate_games(model, make_env(args.planner), n_games=args.eval_games)
     print(f"success rate {result.success_rate:.0%} over {result.n_games} games")

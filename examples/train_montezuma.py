@@ -19,6 +19,7 @@ from stable_baselines3 import DQN
 
 import sb3_prl  # noqa: F401  (registers sb3_prl/MontezumaRevenge-PRL-v0)
 from sb3_prl.callbacks import SubgoalMetricsCallback
+from sb3_prl.zoo import zoo_hyperparams
 
 
 @dataclass
@@ -37,17 +38,15 @@ def main(args: Args) -> None:
         scale_ram=True,
         max_subgoal_steps=200,
     )
+    # Hyperparameters from their one source, zoo_configs/dqn.yml (lr 1e-4, 200k buffer,
+    # an MLP [256, 256], ...): rl-zoo and `sb3-prl train` read the same entry.
+    hyperparams = zoo_hyperparams("sb3_prl/MontezumaRevenge-PRL-v0", "dqn")
     model = DQN(
         "MultiInputPolicy",
         env,
-        learning_rate=1e-4,
-        buffer_size=200_000,
-        learning_starts=10_000,
-        target_update_interval=2_000,
-        exploration_fraction=0.2,
-        policy_kwargs={"net_arch": [256, 256]},
         seed=args.seed,
         verbose=1,  # SB3's logger: game rewards and the subgoal metrics below
+        **hyperparams,
     )
     subgoals = SubgoalMetricsCallback()
     model.learn(args.steps, callback=subgoals, progress_bar=True)

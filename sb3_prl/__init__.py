@@ -39,10 +39,20 @@ __all__ = [
 ]
 
 
+# Sub-modules that pull in torch or SB3: imported on first use as attributes, so that
+# ``import sb3_prl; sb3_prl.publish.load_published(...)`` works without slowing down
+# ``import sb3_prl`` for those who only register the envs.
+_LAZY_MODULES = ("publish", "training", "evaluation", "sources", "zoo", "safe_load", "video")
+
+
 def __getattr__(name: str) -> object:
     # h-DQN pulls in torch; import it when it is asked for, not to register the envs.
     if name in ("HDQN", "HDQNPolicy"):
         from sb3_prl import hdqn
 
         return getattr(hdqn, name)
+    if name in _LAZY_MODULES:
+        import importlib
+
+        return importlib.import_module(f"sb3_prl.{name}")
     raise AttributeError(f"module 'sb3_prl' has no attribute {name!r}")

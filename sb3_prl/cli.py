@@ -12,6 +12,8 @@ from typing import Any
 
 from sb3_prl.planning import GroundedTask, PlanningError, make_planner
 
+DEFAULT_EVAL_GAMES = 50  # train, evaluate and publish (sb3_prl.training.DEFAULT_EVAL_GAMES)
+
 
 def _json_arg(text: str) -> dict:
     try:
@@ -23,50 +25,121 @@ def _json_arg(text: str) -> dict:
     return value
 
 
+def _threads_arg(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch threads (default 1: PRL's small networks run fastest on one; "
+        "torch's default of one per core made 20k steps 4x slower on 2 cores)",
+    )
+
+
+def _model_source_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--env", default=None, help="the env id: needed for a bare model zip")
+    parser.add_argument(
+        "--env-kwargs", type=_json_arg, default={}, help="JSON object, over the folder's"
+    )
+    parser.add_argument("--algo", default=None, help="dqn, hdqn or prl_dqn (default: the run's)")
+    parser.add_argument("--policy", default=None, help="default: the run's")
+    parser.add_argument(
+        "--gym-packages",
+        nargs="+",
+        default=[],
+        metavar="MODULE",
+        help="modules to import first (they register envs); the folder may import atoms "
+        "and wrappers from them",
+    )
+    parser.add_argument(
+        "--trust",
+        action="store_true",
+        help="unpickle the zip's entries and import what its config names (only for "
+        "models from people you trust)",
+    )
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sb3-prl", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
 
-    train = commands.add_parser("train", help="train PRL-DQN (default: the key-door env)")
+    train = commands.add_parser(
+        "train",
+        help="train PRL-DQN (default: the key-door env, 10,000 steps, into runs/<name>/)",
+    )
     train.add_argument("--env", default="sb3_prl/KeyDoor-PRL-v0", help="a gymnasium id")
-    train.add_argument("--algo", default="dqn")
-    train.add_argument("--policy", default="MultiInputPolicy")
-    train.add_argument("--steps", type=int, default=10_000, help="total agent steps")
+    train.add_argument("--algo", default="dqn", help="dqn, hdqn or prl_dqn")
+    train.add_argument(
+        "--policy", default=None, help="default: the zoo_configs entry's, else by observation"
+    )
+    train.add_argument(
+        "--steps", type=int, default=None, help="agent steps (default: the entry's n_timesteps)"
+    )
     train.add_argument("--seed", type=int, default=0)
-    train.add_argument("--name", default=None, help="run folder name under --runs-dir")
+    train.add_argument(
+        "--name", default=None, help="run folder name under --runs-dir (default ALGO-ENV-seedS)"
+    )
     train.add_argument("--runs-dir", default="runs")
     train.add_argument("--env-kwargs", type=_json_arg, default={}, help="JSON object")
     train.add_argument(
-        "--hyperparams", type=_json_arg, default={}, help="JSON object, over the defaults"
+        "--hyperparams",
+        type=_json_arg,
+        default={},
+        help="JSON object, over zoo_configs/<algo>.yml's entry for --env",
     )
-    train.add_argument("--eval-games", type=int, default=50)
+    train.add_argument("--eval-games", type=int, default=DEFAULT_EVAL_GAMES)
     train.add_argument("--checkpoint-freq", type=int, default=5_000)
     train.add_argument("--tensorboard-log", default=None)
     train.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     train.add_argument(
-        "--threads", type=int, default=1, help="torch threads (one is fastest for small nets)"
+        "--gym-packages",
+        nargs="+",
+        default=[],
+        metavar="MODULE",
+        help="modules to import first, from the current folder too (they register --env)",
     )
+    train.add_argument("--force", action="store_true", help="overwrite the run folder")
+    _threads_arg(train)
     train.add_argument(
         "--resume", default=None, metavar="RUN_DIR", help="continue a run from its checkpoint"
     )
 
-    evaluate = commands.add_parser("evaluate", help="evaluate a trained model over whole games")
+    evaluate = commands.add_parser(
+        "evaluate",
+        help="evaluate a model over whole games: a train, published or rl-zoo run folder, "
+        "or a model zip",
+    )
     evaluate.add_argument("model", help="a run folder, a published folder or a model zip")
-    evaluate.add_argument("--games", type=int, default=20)
-    evaluate.add_argument("--seed", type=int, default=0)
-    evaluate.add_argument("--video", default=None, help="record the first game to this MP4")
+    evaluate.add_argument("--games", type=int, default=DEFAULT_EVAL_GAMES)
+    evaluate.add_argument("--seed", type=int, default=0, help="game i is seeded seed + i")
+    evaluate.add_argument("--video", default=None, help="record the first games to this .mp4")
+    evaluate.add_argument(
+        "--video-games", type=int, default=1, help="how many games --video records"
+    )
     evaluate.add_argument("--stochastic", action="store_true", help="sample actions")
+    _model_source_args(evaluate)
+    _threads_arg(evaluate)
 
     publish = commands.add_parser("publish", help="build a Hugging Face model repo folder")
-    publish.add_argument("run_dir")
+    publish.add_argument("run_dir", help="a train or rl-zoo run folder, or a model zip")
     publish.add_argument("--repo-id", required=True, help="ORG/NAME")
     publish.add_argument("--out", default=None, help="the folder to build (default hub/...)")
-    publish.add_argument("--games", type=int, default=10)
+    publish.add_argument(
+        "--games",
+        type=int,
+        default=None,
+        help=f"evaluate over this many games (default: the run's own evaluation, else "
+        f"{DEFAULT_EVAL_GAMES} games)",
+    )
     publish.add_argument("--no-video", action="store_true")
+    publish.add_argument("--video-games", type=int, default=1)
     publish.add_argument("--push", action="store_true", help="upload with huggingface_hub")
     publish.add_argument("--token", default=None, help="default: HF_TOKEN / the cached login")
+    _model_source_args(publish)
+    _threads_arg(publish)
 
-    zoo = commands.add_parser("zoo", help="rl-zoo with sb3-prl's algorithms registered")
+    zoo = commands.add_parser(
+        "zoo", help="rl-zoo with sb3-prl's algorithms (hdqn, prl_dqn) and samplers registered"
+    )
     zoo.add_argument("zoo_command", choices=["train", "enjoy"])
     zoo.add_argument("zoo_args", nargs=argparse.REMAINDER, help="rl-zoo's own arguments")
 
@@ -96,13 +169,16 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _train(args: argparse.Namespace) -> int:
+def _set_threads(threads: int) -> None:
     import torch
 
-    from sb3_prl.training import KEYDOOR_DQN, TrainConfig, load_config, train
+    torch.set_num_threads(max(1, threads))
 
-    torch.set_num_threads(args.threads)
 
+def _train(args: argparse.Namespace) -> int:
+    from sb3_prl.training import TrainConfig, apply_zoo_defaults, load_config, train, zoo_steps
+
+    _set_threads(args.threads)
     if args.resume:
         config = load_config(args.resume)
         config.runs_dir = str(Path(args.resume).parent)
@@ -114,17 +190,21 @@ def _train(args: argparse.Namespace) -> int:
         env_id=args.env,
         algo=args.algo,
         policy=args.policy,
-        total_timesteps=args.steps,
+        total_timesteps=args.steps or zoo_steps(args.env, args.algo),
         seed=args.seed,
         env_kwargs=args.env_kwargs,
-        hyperparams={**KEYDOOR_DQN, **args.hyperparams},
         n_eval_games=args.eval_games,
         name=args.name,
         runs_dir=args.runs_dir,
         checkpoint_freq=args.checkpoint_freq,
         tensorboard_log=args.tensorboard_log,
+        gym_packages=list(args.gym_packages),
     )
-    result = train(config, progress_bar=not args.no_progress)
+    note = apply_zoo_defaults(config)
+    if note:
+        print(note)
+    config.hyperparams = {**(config.hyperparams or {}), **args.hyperparams}
+    result = train(config, progress_bar=not args.no_progress, force=args.force)
     _report(config, result)
     return 0
 
@@ -140,19 +220,31 @@ def _report(config: Any, result: Any) -> None:
     print(f"saved model, config, monitor CSV and learning curve in {result.run_dir}")
 
 
+def _source(args: argparse.Namespace, path: str) -> Any:
+    from sb3_prl.sources import open_model_source
+    from sb3_prl.training import import_gym_packages
+
+    import_gym_packages(list(args.gym_packages))  # the user named them: trusted
+    return open_model_source(
+        path,
+        env_id=args.env,
+        env_kwargs=args.env_kwargs,
+        algo=args.algo,
+        policy=args.policy,
+        gym_packages=list(args.gym_packages),
+        trust=args.trust,
+    )
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     from sb3_prl.evaluation import evaluate_games
-    from sb3_prl.training import load_config, load_model, make_env
     from sb3_prl.video import write_video
 
-    path = Path(args.model)
-    folder = path if path.is_dir() else path.parent
-    config = load_config(folder)
-    model_zip = path if path.is_file() else folder / "model.zip"
-    published = folder if (folder / "domain.pddl").is_file() else None  # brings its PDDL
-    extra = {"render_mode": "rgb_array"} if args.video else {}
-    env = make_env(config, pddl_folder=published, **extra)
-    model = load_model(model_zip, config.algo)
+    _set_threads(args.threads)
+    source = _source(args, args.model)
+    config = source.config
+    env = source.make_env(**({"render_mode": "rgb_array"} if args.video else {}))
+    model = source.load(env, trust=args.trust)
     frames: list = [] if args.video else None  # type: ignore[assignment]
     result = evaluate_games(
         model,
@@ -163,23 +255,33 @@ def _evaluate(args: argparse.Namespace) -> int:
         group=config.subgoal_group,
         progress=True,
         frames=frames,
+        frame_games=args.video_games,
     )
-    print(f"{model_zip} on {config.env_id}, {result.n_games} games:")
+    print(f"{source.model_zip} ({source.kind}) on {config.env_id}, {result.n_games} games:")
     print(f"  extrinsic reward {result.mean_reward:.2f} ± {result.std_reward:.2f}")
     print(f"  success rate {result.success_rate:.0%}, mean game length {result.mean_length:.1f}")
     for subgoal, rate in result.subgoal_success.items():
         print(f"  subgoal {subgoal}: {rate:.0%} of {result.subgoal_attempts[subgoal]}")
     if args.video:
-        write_video(frames, args.video, fps=env.metadata.get("render_fps", 10))
-        print(f"  video: {args.video}")
+        codec = write_video(frames, args.video, fps=env.metadata.get("render_fps", 10))
+        shown = min(args.video_games, result.n_games)
+        print(f"  video: {args.video} ({codec}, the first {shown} game{'s' * (shown != 1)})")
     return 0
 
 
 def _publish(args: argparse.Namespace) -> int:
     from sb3_prl.publish import build_model_repo, push_model_repo
 
+    _set_threads(args.threads)
     folder = build_model_repo(
-        args.run_dir, args.repo_id, args.out, n_games=args.games, video=not args.no_video
+        args.run_dir,
+        args.repo_id,
+        args.out,
+        n_games=args.games,
+        video=not args.no_video,
+        video_games=args.video_games,
+        source=_source(args, args.run_dir),
+        trust=args.trust,
     )
     print(f"built the model repository {args.repo_id} in {folder}")
     if args.push:
@@ -266,8 +368,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     try:
         return commands[args.command](args)
-    except (PlanningError, FileNotFoundError, ValueError) as error:
+    except (PlanningError, FileNotFoundError, FileExistsError, ValueError, TypeError) as error:
         print(f"sb3-prl {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except Exception as error:
+        import gymnasium as gym
+
+        if not isinstance(error, gym.error.Error):
+            raise
+        hint = " (import the module that registers it: --gym-packages MODULE)"
+        print(f"sb3-prl {args.command}: error: {error}{hint}", file=sys.stderr)
         return 2
 
 

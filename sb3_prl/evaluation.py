@@ -56,6 +56,7 @@ def evaluate_games(
     group: str = "action",
     progress: bool = False,
     frames: list[np.ndarray] | None = None,
+    frame_games: int | None = None,
 ) -> GameEvaluation:
     """Play ``n_games`` whole games with ``model`` and report rewards and success.
 
@@ -65,6 +66,8 @@ def evaluate_games(
     models compared with the same seed meet the same starts.
 
     :param frames: if given, ``env.render()`` frames are appended to it (for videos).
+    :param frame_games: render only the first ``frame_games`` games (None: all): a
+        video of one game need not slow the other games down.
     """
     prl = find_prl_wrapper(env)
     # A learned meta-controller (HDQN) picks each subgoal itself after every reset.
@@ -78,7 +81,7 @@ def evaluate_games(
             obs, _ = meta(env, obs, deterministic=deterministic)
         total, length = 0.0, 0
         while True:
-            if frames is not None:
+            if frames is not None and (frame_games is None or game < frame_games):
                 frames.append(env.render())
             action, _ = model.predict(obs, deterministic=deterministic)
             obs, reward, terminated, truncated, info = env.step(action)

@@ -1,9 +1,18 @@
-"""Package a training run as a Hugging Face model repository, offline; push on request.
+"""Package a model as a Hugging Face model repository, offline; push on request.
 
 The folder holds everything needed to use the model again without the run that made
 it: the model zip, config.yml and the env kwargs, the PDDL domain and problem it was
 trained with, results.json, a model card (README.md with metadata) and a replay video.
-``load_published`` rebuilds the env from the folder's own PDDL files and loads the model.
+Any run folder works as a source: an ``sb3-prl train`` run, an rl-zoo run, a bare zip
+with its env (see :mod:`sb3_prl.sources`).
+
+results.json is the run's own evaluation (``sb3-prl train``'s, at the end of training)
+when it has one and no other number of games is asked for; otherwise the model is
+evaluated here. The card says which.
+
+``load_published`` rebuilds the env from the folder's own PDDL files and loads the
+model without unpickling anything from the zip (see :mod:`sb3_prl.safe_load`): a
+published folder is, to whoever loads it, a folder from elsewhere.
 
 rl-zoo's ``package_to_hub`` creates the remote repository before it writes a file, so
 the folder is built here with huggingface_hub's model-card tools and uploaded with
@@ -25,7 +34,8 @@ from huggingface_hub import EvalResult, ModelCard, ModelCardData
 from tqdm.auto import tqdm
 
 from sb3_prl.evaluation import GameEvaluation, evaluate_games
-from sb3_prl.training import TrainConfig, load_config, load_model, make_env
+from sb3_prl.sources import ModelSource, open_model_source
+from sb3_prl.training import DEFAULT_EVAL_GAMES
 from sb3_prl.video import write_video
 from sb3_prl.wrapper import find_prl_wrapper
 
@@ -45,6 +55,8 @@ steps with seed {{ seed }}.
 | mean extrinsic reward | {{ mean_reward }} |
 | games evaluated | {{ n_games }} |
 
+Evaluation: {{ evaluation }}.
+
 The planning domain it was trained with is in `domain.pddl` and `problem.pddl`.
 
 ## Usage
@@ -52,8 +64,10 @@ The planning domain it was trained with is in `domain.pddl` and `problem.pddl`.
 ```python
 from sb3_prl.publish import load_published
 
-model, env = load_published("path/to/this/folder")
+model, env = load_published("path/to/this/folder")   # unpickles nothing from the zip
 ```
+
+or `sb3-prl evaluate path/to/this/folder`.
 """
 
 
@@ -61,47 +75,69 @@ def build_model_repo(
     run_dir: str | Path,
     repo_id: str,
     out: str | Path | None = None,
-    n_games: int = 10,
+    n_games: int | None = None,
     video: bool = True,
     video_games: int = 1,
+    *,
+    source: ModelSource | None = None,
+    trust: bool = False,
 ) -> Path:
     """Build the model repository folder for ``run_dir``; returns its path.
+
+    :param n_games: None: the run's own evaluation (``sb3-prl train``'s results.json) if
+        it has one, else :data:`~sb3_prl.training.DEFAULT_EVAL_GAMES` games played here;
+        a number: that many games played here (seeds 0...).
+    :param source: the model, if ``run_dir`` is not enough to say (a bare zip and its env).
+    :param trust: load the zip the SB3 way, unpickling its entries.
 
     The folder is assembled in a temporary sibling and moved into place at the end, so
     a failure never leaves half a repository behind.
     """
-    run_dir = Path(run_dir)
-    config = load_config(run_dir)
-    model_path = run_dir / "model.zip"
-    model = load_model(model_path, config.algo)
+    source = source or open_model_source(run_dir, trust=trust)
+    config = source.config
     target = Path(out) if out is not None else Path("hub") / repo_id.replace("/", "--")
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".publish-", dir=target.parent))
     try:
         with tqdm(total=5, desc="publish", unit="part") as progress:
-            prl = find_prl_wrapper(make_env(config))
+            env = source.make_env()
+            prl = find_prl_wrapper(env)
             if prl is None:
                 raise TypeError(f"{config.env_id} has no PlannerGuidedWrapper: nothing to publish")
+            model = source.load(env, trust=trust)
             task = prl.task
-            shutil.copy2(model_path, staging / "model.zip")
+            shutil.copy2(source.model_zip, staging / "model.zip")
             shutil.copy2(task.domain_file, staging / "domain.pddl")
             shutil.copy2(task.problem_file, staging / "problem.pddl")
             (staging / "config.yml").write_text(yaml.safe_dump(asdict(config), sort_keys=False))
             (staging / "env_kwargs.yml").write_text(yaml.safe_dump(config.env_kwargs))
             progress.update(1)
 
-            evaluation = evaluate_games(
-                model,
-                make_env(config, pddl_folder=staging),
-                n_games,
-                seed=0,
-                group=config.subgoal_group,
-            )
+            own = (source.results or {}).get("evaluation")
+            if n_games is None and own is not None:
+                evaluation = GameEvaluation(**own)
+                seed = int(source.results.get("evaluation_seed", 10_000 + config.seed))  # type: ignore[union-attr]
+                how = (
+                    f"the run's own, at the end of training: {evaluation.n_games} greedy games, "
+                    f"seeds {seed} to {seed + evaluation.n_games - 1}"
+                )
+            else:
+                seed = 0
+                games = DEFAULT_EVAL_GAMES if n_games is None else n_games
+                evaluation = evaluate_games(
+                    model,
+                    source.make_env(),
+                    games,
+                    seed=seed,
+                    group=config.subgoal_group,
+                )
+                how = f"played when publishing: {games} greedy games, seeds 0 to {games - 1}"
             results = {
                 "repo_id": repo_id,
                 "env_id": config.env_id,
                 "algo": config.algo,
-                "evaluation_seed": 0,
+                "evaluation_seed": seed,
+                "evaluation": how,
                 **evaluation.to_dict(),
             }
             (staging / "results.json").write_text(json.dumps(results, indent=2))
@@ -109,14 +145,14 @@ def build_model_repo(
 
             if video:
                 frames: list = []
-                video_env = make_env(config, pddl_folder=staging, render_mode="rgb_array")
+                video_env = source.make_env(render_mode="rgb_array")
                 evaluate_games(model, video_env, video_games, seed=0, frames=frames)
                 write_video(
                     frames, staging / "replay.mp4", fps=video_env.metadata.get("render_fps", 10)
                 )
             progress.update(1)
 
-            _model_card(config, repo_id, evaluation).save(staging / "README.md")
+            _model_card(config, repo_id, evaluation, how).save(staging / "README.md")
             progress.update(1)
 
             if target.exists():
@@ -129,7 +165,7 @@ def build_model_repo(
     return target
 
 
-def _model_card(config: TrainConfig, repo_id: str, evaluation: GameEvaluation) -> ModelCard:
+def _model_card(config: Any, repo_id: str, evaluation: GameEvaluation, how: str) -> ModelCard:
     env_id = config.env_id
     data = ModelCardData(
         library_name="stable-baselines3",
@@ -170,6 +206,7 @@ def _model_card(config: TrainConfig, repo_id: str, evaluation: GameEvaluation) -
         success_rate=f"{evaluation.success_rate:.0%}",
         mean_reward=f"{evaluation.mean_reward:.2f} ± {evaluation.std_reward:.2f}",
         n_games=evaluation.n_games,
+        evaluation=how,
     )
 
 
@@ -185,9 +222,19 @@ def push_model_repo(folder: str | Path, repo_id: str, token: str | None = None) 
     return str(info)
 
 
-def load_published(folder: str | Path, **env_kwargs: Any) -> tuple[Any, gym.Env]:
-    """The model and its env, rebuilt from a published folder and its own PDDL files."""
-    folder = Path(folder)
-    config = load_config(folder)
-    env = make_env(config, pddl_folder=folder, **env_kwargs)
-    return load_model(folder / "model.zip", config.algo, env=env), env
+def load_published(
+    folder: str | Path,
+    *,
+    trust: bool = False,
+    gym_packages: list[str] | None = None,
+    **env_kwargs: Any,
+) -> tuple[Any, gym.Env]:
+    """The model and its env, rebuilt from a published folder and its own PDDL files.
+
+    By default nothing in the zip is unpickled (its pickled entries are rebuilt from the
+    folder's config.yml) and the config may import only from sb3_prl and ``gym_packages``
+    (atoms, wrappers, env packages); ``trust=True`` allows the rest.
+    """
+    source = open_model_source(folder, gym_packages=gym_packages, trust=trust)
+    env = source.make_env(**env_kwargs)
+    return source.load(env, trust=trust), env

@@ -3,68 +3,100 @@
 ``runs/<name>/`` gets the model, the config used, the monitor CSV of game episodes,
 checkpoints (model and replay buffer) on an interval, the learning-curve PNG and the
 evaluation. ``sb3-prl train`` is a thin shell over :func:`train`.
+
+Hyperparameters come from one place, ``zoo_configs/<algo>.yml`` (rl-zoo reads the same
+files): the env's entry, or SB3's own defaults when the env has none.
 """
 
 from __future__ import annotations
 
+import importlib
+import inspect
 import json
+import os
 import pickle
 import re
+import shutil
+import sys
 import time
 import warnings
 import zipfile
-from dataclasses import asdict, dataclass, field
+import zlib
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import yaml
+from gymnasium import spaces
 from stable_baselines3 import DQN
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
-from stable_baselines3.common.monitor import load_results
+from stable_baselines3.common.monitor import Monitor, ResultsWriter, load_results
 
-from sb3_prl.callbacks import SubgoalMetricsCallback
 from sb3_prl.evaluation import GameEvaluation, evaluate_games
+from sb3_prl.safe_load import (
+    ImportPolicy,
+    UntrustedModelError,
+    inspect_entries,
+    pickled_globals,
+    rebuilt_objects,
+    serialized_entries,
+)
+from sb3_prl.wrapper import find_prl_wrapper
+from sb3_prl.zoo import (
+    VEC_ONLY_KEYS,
+    GameMetricsCallback,
+    GameStatistics,
+    algo_kwargs,
+    apply_env_wrappers,
+    split_entry,
+    zoo_entry,
+    zoo_hyperparams,
+)
 
-ALGOS: dict[str, type[BaseAlgorithm]] = {"dqn": DQN}  # "hdqn" is added on first use
+ALGOS: dict[str, type[BaseAlgorithm]] = {"dqn": DQN}  # hdqn and prl_dqn: on first use
+DEFAULT_STEPS = 10_000
+DEFAULT_EVAL_GAMES = 50  # train, evaluate and publish alike
+TRUSTED = ImportPolicy(trust=True)  # a run of one's own
 
-# Tuned on the key-door env: subgoals are a few steps away, so a short horizon
-# (gamma 0.9) separates the right move from a wall bump far better than 0.99 does.
-KEYDOOR_DQN: dict[str, Any] = {
-    "learning_rate": 1e-3,
-    "buffer_size": 50_000,
-    "learning_starts": 500,
-    "batch_size": 64,
-    "gamma": 0.9,
-    "train_freq": 1,
-    "target_update_interval": 500,
-    "exploration_fraction": 0.3,
-    "exploration_final_eps": 0.05,
-    "policy_kwargs": {"net_arch": [64, 64]},
-}
+
+# The key-door entry of zoo_configs/dqn.yml, as constructor arguments (tests, benchmarks).
+KEYDOOR_DQN: dict[str, Any] = zoo_hyperparams("sb3_prl/KeyDoor-PRL-v0", "dqn")
 
 
 @dataclass
 class TrainConfig:
-    """Everything that defines a run; saved as config.yml next to the model."""
+    """Everything that defines a run; saved as config.yml next to the model.
+
+    :param policy: None: the zoo entry's, else chosen by the observation space.
+    :param hyperparams: the algorithm's arguments; None: the env's entry in
+        ``zoo_configs/<algo>.yml``, else SB3's defaults (:func:`apply_zoo_defaults`).
+    :param env_wrapper: rl-zoo's ``env_wrapper`` spec: the env is made, put in a
+        Monitor (game statistics), then wrapped, as rl-zoo does.
+    :param gym_packages: modules imported before the env is made (they register it).
+    """
 
     env_id: str = "sb3_prl/KeyDoor-PRL-v0"
     algo: str = "dqn"
-    policy: str = "MultiInputPolicy"
-    total_timesteps: int = 10_000
+    policy: str | None = None
+    total_timesteps: int = DEFAULT_STEPS
     seed: int = 0
     env_kwargs: dict[str, Any] = field(default_factory=dict)
-    hyperparams: dict[str, Any] = field(default_factory=lambda: dict(KEYDOOR_DQN))
-    n_eval_games: int = 50
+    hyperparams: dict[str, Any] | None = None
+    n_eval_games: int = DEFAULT_EVAL_GAMES
     name: str | None = None
     runs_dir: str = "runs"
     checkpoint_freq: int = 5_000
     subgoal_group: str = "schema"
     tensorboard_log: str | None = None
+    env_wrapper: Any = None
+    gym_packages: list[str] = field(default_factory=list)
 
     def run_name(self) -> str:
-        return self.name or f"{self.algo}-{self.env_id.split('/')[-1]}-seed{self.seed}"
+        """The run folder's name: file-system safe (no ``:`` from ``module:Env-v0`` ids)."""
+        name = self.name or f"{self.algo}-{self.env_id.split('/')[-1]}-seed{self.seed}"
+        return re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip("-.") or "run"
 
 
 @dataclass
@@ -75,24 +107,155 @@ class TrainResult:
     wall_s: float
 
 
+def apply_zoo_defaults(config: TrainConfig) -> str | None:
+    """Fill ``config.hyperparams`` (and policy, env wrapper, env kwargs) from the env's
+    entry in ``zoo_configs/<algo>.yml``; returns a note when there is none (SB3's defaults).
+    Keys it sets were unset: what the caller gave stays."""
+    entry, path = zoo_entry(config.env_id, config.algo)
+    if entry is None:
+        config.hyperparams = {} if config.hyperparams is None else config.hyperparams
+        return (
+            f"note: {path.name} has no entry for {config.env_id}: "
+            f"{config.algo} runs with SB3's default hyperparameters"
+        )
+    meta, kwargs = split_entry(entry)
+    unsupported = sorted(set(meta) & set(VEC_ONLY_KEYS))
+    if unsupported:
+        raise ValueError(f"{path}: {config.env_id} uses {unsupported}; use rl-zoo for those")
+    if config.hyperparams is None:
+        config.hyperparams = kwargs
+    config.policy = config.policy or meta.get("policy")
+    if config.env_wrapper is None:
+        config.env_wrapper = meta.get("env_wrapper")
+    config.env_kwargs = {**(meta.get("env_kwargs") or {}), **config.env_kwargs}
+    return None
+
+
+def zoo_steps(env_id: str, algo: str) -> int:
+    """The entry's ``n_timesteps``, else :data:`DEFAULT_STEPS`."""
+    entry, _ = zoo_entry(env_id, algo)
+    return int(float((entry or {}).get("n_timesteps", DEFAULT_STEPS)))
+
+
+def default_policy(space: spaces.Space) -> str:
+    """SB3's policy name for an observation space: Dict, image or anything else."""
+    if isinstance(space, spaces.Dict):
+        return "MultiInputPolicy"
+    if isinstance(space, spaces.Box) and len(space.shape) == 3 and space.dtype == "uint8":
+        return "CnnPolicy"
+    return "MlpPolicy"
+
+
+# ----------------------------------------------------------------------------- envs
+def import_gym_packages(names: list[str], imports: ImportPolicy = TRUSTED) -> None:
+    """Import the modules that register envs (rl-zoo's ``--gym-packages``), from the
+    current folder too, as ``python -m rl_zoo3.train`` would find them."""
+    if names and os.getcwd() not in sys.path and "" not in sys.path:
+        sys.path.insert(0, os.getcwd())
+    for name in names:
+        imports.check(name, f"gym package {name!r}")
+        try:
+            importlib.import_module(name)
+        except ImportError as error:
+            raise ValueError(f"gym package {name!r} cannot be imported: {error}") from error
+
+
+def _accepts_monitor_file(env_id: str) -> bool:
+    """Whether the registered factory takes ``monitor_file=`` (sb3_prl's do; a user's
+    plain factory need not)."""
+    try:
+        creator = gym.spec(env_id).entry_point
+        if isinstance(creator, str):
+            module = creator.partition(":")[0]
+            creator = gym.envs.registration.load_env_creator(creator)
+        else:
+            module = getattr(creator, "__module__", "")
+        parameters = inspect.signature(creator).parameters  # type: ignore[arg-type]
+    except (gym.error.Error, ValueError, TypeError, ImportError, AttributeError):
+        return False
+    if "monitor_file" in parameters:
+        return True
+    var_kw = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
+    return var_kw and module.startswith("sb3_prl.")
+
+
+def _find_wrapper(env: gym.Env, kind: type) -> Any:
+    while True:
+        if isinstance(env, kind):
+            return env
+        if not isinstance(env, gym.Wrapper):
+            return None
+        env = env.env
+
+
+def _attach_monitor(env: gym.Env, monitor_file: str) -> gym.Env:
+    """Log games to ``monitor_file`` for a factory that takes no ``monitor_file=``: into
+    its own Monitor, else a new Monitor on the base env (inside the PRL wrapper, so that
+    its episodes are games)."""
+    monitor = _find_wrapper(env, Monitor)
+    prl = find_prl_wrapper(env)
+    if monitor is not None:
+        if monitor.results_writer is None:
+            spec_id = monitor.env.spec.id if monitor.env.spec is not None else None
+            monitor.results_writer = ResultsWriter(
+                monitor_file,
+                header={"t_start": monitor.t_start, "env_id": str(spec_id)},
+                extra_keys=monitor.reset_keywords + monitor.info_keywords,
+            )
+        if prl is not None and find_prl_wrapper(monitor) is not None:
+            warnings.warn(
+                "the env's Monitor is outside its PlannerGuidedWrapper: SB3's ep_rew_mean "
+                "counts subgoal episodes, not games (put the Monitor on the base env)",
+                stacklevel=3,
+            )
+        return env
+    if prl is None:
+        return Monitor(env, monitor_file)
+    prl.env = Monitor(prl.env, monitor_file)
+    return env
+
+
 def make_env(
     config: TrainConfig,
     monitor_file: str | None = None,
     pddl_folder: Path | None = None,
+    imports: ImportPolicy = TRUSTED,
     **extra: Any,
 ) -> gym.Env:
-    """The run's env, from its config; ``pddl_folder`` (a published model's) brings its
-    own domain.pddl and problem.pddl, and ``extra`` kwargs go over the config's."""
+    """The run's env, from its config.
+
+    A PRL env gets :class:`~sb3_prl.zoo.GameStatistics` outside, so that SB3's
+    success rate is a rate of games. ``pddl_folder`` (a published model's) brings its
+    own domain.pddl and problem.pddl; ``extra`` kwargs go over the config's;
+    ``imports`` decides which modules the config may import (a model from elsewhere).
+    """
+    import_gym_packages(list(config.gym_packages), imports)
     kwargs = {**config.env_kwargs, **extra}
-    if monitor_file is not None:
-        kwargs["monitor_file"] = monitor_file
+    imports.check_strings(kwargs, "env_kwargs")
+    if ":" in config.env_id:
+        imports.check(config.env_id.partition(":")[0], f"env id {config.env_id!r}")
+    pddl = None
     if pddl_folder is not None:
-        kwargs.update(
-            domain=str(pddl_folder / "domain.pddl"), problem=str(pddl_folder / "problem.pddl")
-        )
-    return gym.make(config.env_id, **kwargs)
+        pddl = (str(pddl_folder / "domain.pddl"), str(pddl_folder / "problem.pddl"))
+    if config.env_wrapper:
+        # rl-zoo's order: the base env, its Monitor (games), then the wrappers.
+        env: gym.Env = Monitor(gym.make(config.env_id, **kwargs), monitor_file)
+        env = apply_env_wrappers(env, config.env_wrapper, imports, pddl)
+    else:
+        if pddl is not None:
+            kwargs.update(domain=pddl[0], problem=pddl[1])
+        takes_monitor = monitor_file is not None and _accepts_monitor_file(config.env_id)
+        if takes_monitor:
+            kwargs["monitor_file"] = monitor_file
+        env = gym.make(config.env_id, **kwargs)
+        if monitor_file is not None and not takes_monitor:
+            env = _attach_monitor(env, monitor_file)
+    if find_prl_wrapper(env) is not None and _find_wrapper(env, GameStatistics) is None:
+        env = GameStatistics(env)
+    return env
 
 
+# --------------------------------------------------------------------------- models
 class ModelLoadError(ValueError):
     """A model zip that cannot be read: truncated, corrupt or not an SB3 model."""
 
@@ -102,24 +265,137 @@ def algo_class(name: str) -> type[BaseAlgorithm]:
         from sb3_prl.hdqn import HDQN
 
         ALGOS["hdqn"] = HDQN
+    if name not in ALGOS and name == "prl_dqn":
+        from sb3_prl.zoo import ZooPRLDQN
+
+        ALGOS["prl_dqn"] = ZooPRLDQN
     if name not in ALGOS:
-        raise ValueError(f"unknown algo {name!r}; choose from {sorted({*ALGOS, 'hdqn'})}")
+        raise ValueError(
+            f"unknown algo {name!r}; choose from {sorted({*ALGOS, 'hdqn', 'prl_dqn'})}"
+        )
     return ALGOS[name]
 
 
-def load_model(path: str | Path, algo: str = "dqn", env: gym.Env | None = None) -> BaseAlgorithm:
-    """``ALGO.load`` with an error that names the file when the zip is unreadable."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no model file {path}")
+def resolve_policy(policy: str, algo: type[BaseAlgorithm], imports: ImportPolicy) -> Any:
+    """A policy alias of ``algo`` as it is, a dotted name (``sb3_prl.HDQNPolicy``) imported."""
+    if policy in algo.policy_aliases or "." not in policy:
+        return policy
+    return imports.import_object(policy, "policy")
+
+
+def build_model(
+    config: TrainConfig, env: gym.Env, imports: ImportPolicy = TRUSTED, **overrides: Any
+) -> BaseAlgorithm:
+    """A new model of the config's algorithm, policy and hyperparameters on ``env``."""
+    algo = algo_class(config.algo)
+    policy = resolve_policy(config.policy or default_policy(env.observation_space), algo, imports)
+    kwargs = {**algo_kwargs(config.hyperparams or {}, imports), **overrides}
+    return algo(policy, env, **kwargs)
+
+
+_LOAD_ERRORS = (
+    zipfile.BadZipFile,
+    zlib.error,
+    EOFError,
+    KeyError,
+    ValueError,
+    RuntimeError,
+    AssertionError,
+    OSError,
+    pickle.UnpicklingError,
+)
+
+
+def _fresh_model(
+    path: Path, config: TrainConfig, env: gym.Env, imports: ImportPolicy, policy_ref: Any
+) -> BaseAlgorithm:
+    """A model built from the config on ``env``, whose attributes stand in for the zip's
+    pickled entries. Its replay buffers are tiny: only its spaces and schedules count."""
+    algo = algo_class(config.algo)
+    small = {"buffer_size": 16, "learning_starts": 0, "tensorboard_log": None}
+    if "meta_buffer_size" in inspect.signature(algo.__init__).parameters:
+        small["meta_buffer_size"] = 16
+    kwargs = {**algo_kwargs(config.hyperparams or {}, imports), **small}
+    kwargs.pop("seed", None)
+    policy = policy_ref or resolve_policy(
+        config.policy or default_policy(env.observation_space), algo, imports
+    )
     try:
-        return algo_class(algo).load(path, env=env)
-    except (zipfile.BadZipFile, EOFError, KeyError, ValueError, RuntimeError) as error:
+        return algo(policy, env, device="cpu", verbose=0, **kwargs)
+    except (TypeError, ValueError) as error:
         raise ModelLoadError(
-            f"{path}: not a readable {algo} model zip (truncated or corrupt?): {error}"
+            f"{path}: cannot rebuild its pickled entries from the config "
+            f"({config.algo}, {config.env_id}): {error}"
         ) from error
 
 
+def _policy_reference(path: Path, raw: bytes | None, algo: type[BaseAlgorithm]) -> Any:
+    """The policy class the zip names, read statically: ``(module, name)`` of its pickle."""
+    if raw is None:
+        return None
+    refs = pickled_globals(raw)
+    if len(refs) != 1:
+        return None
+    ((module, name),) = refs
+    if name in algo.policy_aliases and algo.policy_aliases[name].__module__ == module:
+        return name
+    if module.startswith(("stable_baselines3.", "sb3_prl.", "sb3_contrib.")):
+        # pickled_globals refused anything else already; these are installed libraries.
+        return getattr(importlib.import_module(module), name)
+    return None
+
+
+def load_model(
+    path: str | Path,
+    algo: str = "dqn",
+    env: gym.Env | None = None,
+    *,
+    config: TrainConfig | None = None,
+    trust: bool = False,
+    imports: ImportPolicy | None = None,
+) -> BaseAlgorithm:
+    """``ALGO.load``, safely by default, with an error that names the file.
+
+    Without ``trust`` nothing in the zip is unpickled (see :mod:`sb3_prl.safe_load`):
+    its pickled entries are rebuilt from ``config`` on ``env`` (made from ``config`` if
+    not given) and handed to SB3 as ``custom_objects``. ``trust=True`` is SB3's own load.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no model file {path}")
+    cls = algo_class(algo)
+    imports = imports or ImportPolicy(source=str(path))
+    custom = None
+    if not trust:
+        try:
+            entries = serialized_entries(path)
+        except ValueError as error:
+            raise ModelLoadError(
+                f"{path}: not a readable {algo} model zip (truncated or corrupt?): {error}"
+            ) from error
+        inspect_entries(path, entries)
+        if entries:
+            if env is None and config is None:
+                raise UntrustedModelError(
+                    f"{path}: its pickled entries {sorted(entries)} are rebuilt from the "
+                    "run's config on its env: pass env= and config=, or trust=True"
+                )
+            config = config or TrainConfig(algo=algo, hyperparams={})
+            env = env if env is not None else make_env(config, imports=imports)
+            policy_ref = _policy_reference(path, entries.get("policy_class"), cls)
+            fresh = _fresh_model(path, config, env, imports, policy_ref)
+            custom = rebuilt_objects(path, entries, fresh, "the run's config")
+    try:
+        return cls.load(path, env=env, custom_objects=custom)
+    except _LOAD_ERRORS as error:
+        detail = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise ModelLoadError(
+            f"{path}: not a readable {algo} model zip (truncated or corrupt, or another "
+            f"algorithm or policy?): {detail}"
+        ) from error
+
+
+# ---------------------------------------------------------------------- run folders
 def checkpoints(run_dir: Path) -> list[tuple[int, Path, Path]]:
     """Checkpoints whose model and replay buffer both exist, newest first: (step, zip, pkl)."""
     found = []
@@ -133,11 +409,12 @@ def checkpoints(run_dir: Path) -> list[tuple[int, Path, Path]]:
     return sorted(found, reverse=True)
 
 
-def _load_checkpoint(run_dir: Path, algo: str, env: gym.Env) -> BaseAlgorithm:
-    """The newest checkpoint that loads whole: a kill during a save leaves a bad last one."""
+def _load_checkpoint(run_dir: Path, config: TrainConfig, env: gym.Env) -> BaseAlgorithm:
+    """The newest checkpoint that loads whole: a kill during a save leaves a bad last one.
+    One's own run: loaded trusted (its replay buffer is a pickle anyway)."""
     for step, model_zip, buffer in checkpoints(run_dir):
         try:
-            model = load_model(model_zip, algo, env=env)
+            model = load_model(model_zip, config.algo, env=env, trust=True)
             model.load_replay_buffer(buffer)
         except (ModelLoadError, EOFError, pickle.UnpicklingError, ValueError) as error:
             warnings.warn(f"skipping unreadable checkpoint at step {step}: {error}", stacklevel=2)
@@ -148,10 +425,28 @@ def _load_checkpoint(run_dir: Path, algo: str, env: gym.Env) -> BaseAlgorithm:
 
 
 def load_config(run_dir: str | Path) -> TrainConfig:
+    """The config.yml of an ``sb3-prl train`` run or a published folder."""
     path = Path(run_dir) / "config.yml"
     if not path.is_file():
         raise FileNotFoundError(f"{path} not found: is {run_dir} a run folder of sb3-prl train?")
-    return TrainConfig(**yaml.safe_load(path.read_text()))
+    try:
+        values = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ValueError(f"{path}: not valid YAML: {error}") from error
+    if not isinstance(values, dict):
+        raise ValueError(f"{path}: expected a mapping of TrainConfig fields")
+    unknown = sorted(set(values) - {f.name for f in fields(TrainConfig)})
+    if unknown:
+        raise ValueError(f"{path}: unknown keys {unknown}: not a config.yml of sb3-prl train")
+    return TrainConfig(**values)
+
+
+class RunExistsError(FileExistsError):
+    """``sb3-prl train`` would overwrite a run: refused unless forced."""
+
+
+def _holds_run(run_dir: Path) -> bool:
+    return run_dir.is_dir() and any(run_dir.iterdir())
 
 
 def train(
@@ -159,35 +454,64 @@ def train(
     progress_bar: bool = True,
     verbose: int = 0,
     resume: bool = False,
+    force: bool = False,
 ) -> TrainResult:
     """Train, evaluate and save one run; returns where it went and what it scored.
 
-    With ``resume``, the run continues from its newest checkpoint (model, replay buffer
-    and step count), as after a crash; games logged so far stay in the run's monitor CSVs.
+    A folder that already holds a run is refused (``force`` overwrites it). If the run
+    fails before learning starts (a bad env id, a bad hyperparameter), nothing of it is
+    left behind, and a forced-over run is put back. With ``resume``, the run continues
+    from its newest checkpoint (model, replay buffer and step count), as after a crash;
+    games logged so far stay in the run's monitor CSVs.
     """
-    algo = algo_class(config.algo)
     run_dir = Path(config.runs_dir) / config.run_name()
-    run_dir.mkdir(parents=True, exist_ok=True)
-    if not resume:
-        (run_dir / "config.yml").write_text(yaml.safe_dump(asdict(config), sort_keys=False))
-    found = checkpoints(run_dir) if resume else []
-    if resume and not found:
-        raise FileNotFoundError(f"no checkpoint (model + replay buffer) in {run_dir}/checkpoints")
-    # A resumed run logs its games to a monitor CSV of its own: the old ones stay whole.
-    start_step = found[0][0] if found else 0
-    env = make_env(config, monitor_file=str(run_dir / f"train-from-{start_step}"))
-    if resume:
-        model = _load_checkpoint(run_dir, config.algo, env)
-    else:
-        model = algo(
-            config.policy,
-            env,
-            seed=config.seed,
-            verbose=verbose,
-            tensorboard_log=config.tensorboard_log,
-            **config.hyperparams,
-        )
-    metrics = SubgoalMetricsCallback(group=config.subgoal_group)
+    old: Path | None = None
+    if not resume and _holds_run(run_dir):
+        if not force:
+            raise RunExistsError(
+                f"{run_dir} already holds a run: pass --force to overwrite it, "
+                f"--name for another run, or --resume {run_dir} to continue it"
+            )
+        old = run_dir.with_name(f".{run_dir.name}.replaced-{os.getpid()}")
+        run_dir.rename(old)
+    created = not run_dir.exists()
+    try:
+        found = checkpoints(run_dir) if resume else []
+        if resume and not found:
+            raise FileNotFoundError(
+                f"no checkpoint (model + replay buffer) in {run_dir}/checkpoints"
+            )
+        note = None if resume else apply_zoo_defaults(config)
+        if note:
+            print(note)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        # A resumed run logs its games to a monitor CSV of its own: the old ones stay whole.
+        start_step = found[0][0] if found else 0
+        env = make_env(config, monitor_file=str(run_dir / f"train-from-{start_step}"))
+        if resume:
+            model = _load_checkpoint(run_dir, config, env)
+        else:
+            config.policy = config.policy or default_policy(env.observation_space)
+            model = build_model(
+                config,
+                env,
+                seed=config.seed,
+                verbose=verbose,
+                tensorboard_log=config.tensorboard_log,
+            )
+            (run_dir / "config.yml").write_text(yaml.safe_dump(asdict(config), sort_keys=False))
+    except BaseException:
+        if created and run_dir.exists():
+            shutil.rmtree(run_dir)
+        if old is not None:
+            if run_dir.exists():
+                shutil.rmtree(run_dir)
+            old.rename(run_dir)
+        raise
+    if old is not None:
+        shutil.rmtree(old)
+
+    metrics = GameMetricsCallback(group=config.subgoal_group)
     callbacks: list[Any] = [metrics]
     if config.checkpoint_freq > 0:
         callbacks.append(
@@ -210,8 +534,9 @@ def train(
     env.close()
 
     eval_env = make_env(config)
+    eval_seed = 10_000 + config.seed
     evaluation = evaluate_games(
-        model, eval_env, config.n_eval_games, seed=10_000 + config.seed, group=config.subgoal_group
+        model, eval_env, config.n_eval_games, seed=eval_seed, group=config.subgoal_group
     )
     eval_env.close()
     results = {
@@ -221,6 +546,7 @@ def train(
         "seed": config.seed,
         "train_wall_s": wall_s,
         "train_subgoals": metrics.summary(),
+        "evaluation_seed": eval_seed,
         "evaluation": evaluation.to_dict(),
     }
     (run_dir / "results.json").write_text(json.dumps(results, indent=2))

@@ -1,16 +1,14 @@
-# rl-zoo hyperparameters for DQN under PRL. Train with
+# Hyperparameters for DQN under PRL: the one source for rl-zoo and for `sb3-prl train`.
 #   python -m rl_zoo3.train --algo dqn --env sb3_prl/KeyDoor-v0 --gym-packages sb3_prl \
-#       -conf zoo_configs/dqn.yml
+#       -conf zoo_configs/dqn.yml --num-threads 1
+#   sb3-prl train --env sb3_prl/KeyDoor-PRL-v0        (reads the entry of its --env)
 # rl-zoo puts its Monitor on the base env and env_wrapper around it, so its logged
-# episode rewards and lengths are games, not subgoals.
+# episode rewards and lengths are games; GameStatistics makes success_rate a rate of
+# games too (time/episodes still counts subgoal attempts; game/games counts games).
+# The *-PRL-v0 ids are already wrapped (Monitor inside): they are for `sb3-prl train`,
+# rl-zoo takes the base ids below. `--algo prl_dqn` (sb3-prl zoo) reads this file too.
 
-sb3_prl/KeyDoor-v0:
-  env_wrapper:
-    - sb3_prl.wrapper.PlannerGuidedWrapper:
-        domain: keydoor          # a bundled domain's name, or a path
-        problem: keydoor
-        atoms: sb3_prl.envs.keydoor:keydoor_atoms
-        planner: pyperplan
+sb3_prl/KeyDoor-PRL-v0: &keydoor
   policy: MultiInputPolicy
   n_timesteps: !!float 1e4
   learning_rate: !!float 1e-3
@@ -24,15 +22,23 @@ sb3_prl/KeyDoor-v0:
   exploration_final_eps: 0.05
   policy_kwargs: "dict(net_arch=[64, 64])"
 
-# Room 1 on the 128 RAM bytes (scaled to [0, 1]) with the RAM detector. HER is not
-# used: plain "future" relabelling paid the agent for facts that already held.
-sb3_prl/MontezumaRevenge-RAM-v0:
+sb3_prl/KeyDoor-v0:
+  <<: *keydoor
   env_wrapper:
     - sb3_prl.wrapper.PlannerGuidedWrapper:
-        domain: montezuma
-        problem: montezuma
-        atoms: sb3_prl.envs.montezuma:MontezumaAtoms
-        max_subgoal_steps: 200
+        domain: keydoor          # a bundled domain's name, or a path
+        problem: keydoor
+        atoms: sb3_prl.envs.keydoor:keydoor_atoms
+        planner: pyperplan
+    - sb3_prl.zoo.GameStatistics
+  callback: sb3_prl.zoo.GameMetricsCallback
+
+# Room 1 on the 128 RAM bytes (scaled to [0, 1]) with the RAM detector. HER is not
+# used: plain "future" relabelling paid the agent for facts that already held.
+sb3_prl/MontezumaRevenge-PRL-v0: &montezuma
+  env_kwargs:
+    scale_ram: true
+    max_subgoal_steps: 200
   policy: MultiInputPolicy
   n_timesteps: !!float 1e6
   learning_rate: !!float 1e-4
@@ -45,3 +51,15 @@ sb3_prl/MontezumaRevenge-RAM-v0:
   exploration_fraction: 0.2
   exploration_final_eps: 0.05
   policy_kwargs: "dict(net_arch=[256, 256])"
+
+sb3_prl/MontezumaRevenge-RAM-v0:
+  <<: *montezuma
+  env_kwargs: {}                 # the RAM id scales its bytes itself
+  env_wrapper:
+    - sb3_prl.wrapper.PlannerGuidedWrapper:
+        domain: montezuma
+        problem: montezuma
+        atoms: sb3_prl.envs.montezuma:MontezumaAtoms
+        max_subgoal_steps: 200
+    - sb3_prl.zoo.GameStatistics
+  callback: sb3_prl.zoo.GameMetricsCallback
