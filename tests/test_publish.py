@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import base64
 import json
+import pickle
+import sys
+import zipfile
 from pathlib import Path
 
+import cloudpickle
 import cv2
 import pytest
 import yaml
@@ -12,6 +17,7 @@ import yaml
 from sb3_prl.cli import main
 from sb3_prl.evaluation import evaluate_games
 from sb3_prl.publish import build_model_repo, load_published
+from sb3_prl.safe_load import UntrustedModelError
 from sb3_prl.training import ModelLoadError, TrainConfig, load_model, train
 
 
@@ -79,3 +85,115 @@ def test_a_corrupt_model_zip_is_named(run_dir: Path, tmp_path: Path, damage: str
     broken.write_bytes(data[: len(data) // 2] if damage == "truncate" else b"not a zip" * 100)
     with pytest.raises(ModelLoadError, match=r"broken.zip: not a readable dqn model zip"):
         load_model(broken)
+
+
+# ------------------------------------------------------------ publish: which results
+def test_publish_uses_the_runs_own_evaluation_and_says_so(run_dir: Path, tmp_path: Path) -> None:
+    folder = build_model_repo(run_dir, "sb3-prl/keydoor-dqn", tmp_path / "repo", video=False)
+    own = json.loads((run_dir / "results.json").read_text())
+    published = json.loads((folder / "results.json").read_text())
+    assert published["n_games"] == own["evaluation"]["n_games"] == 3
+    assert published["rewards"] == own["evaluation"]["rewards"]
+    assert published["evaluation_seed"] == own["evaluation_seed"] == 10_000
+    assert published["evaluation"].startswith("the run's own, at the end of training: 3 greedy")
+    assert "Evaluation: the run's own, at the end of training" in (folder / "README.md").read_text()
+    # What the card claims, the published folder reproduces.
+    model, env = load_published(folder)
+    again = evaluate_games(model, env, 3, seed=published["evaluation_seed"], group="schema")
+    assert again.rewards == published["rewards"]
+
+
+def test_publish_a_bare_zip_with_its_env_evaluates_it_and_says_so(
+    run_dir: Path, tmp_path: Path
+) -> None:
+    bare = tmp_path / "downloaded.zip"
+    bare.write_bytes((run_dir / "model.zip").read_bytes())
+    out = tmp_path / "repo"
+    args = ["publish", str(bare), "--repo-id", "a/b", "--out", str(out), "--no-video"]
+    assert main([*args, "--env", "sb3_prl/KeyDoor-PRL-v0", "--games", "2"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["n_games"] == 2 and results["evaluation"].startswith("played when publishing")
+
+
+# ------------------------------------------------- loading what someone else published
+MARKER = "pwned.txt"
+
+
+class _RunsCode:
+    """Unpickling this creates a file: what a tampered zip entry could do instead."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self):  # type: ignore[no-untyped-def]
+        return (Path.touch, (self.path,))
+
+
+def _tamper(zip_path: Path, out: Path, entry: str, payload: object) -> None:
+    with zipfile.ZipFile(zip_path) as source, zipfile.ZipFile(out, "w") as target:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            if item.filename == "data":
+                values = json.loads(data)
+                values[entry][":serialized:"] = base64.b64encode(pickle.dumps(payload)).decode()
+                data = json.dumps(values).encode()
+            target.writestr(item, data)
+
+
+@pytest.fixture
+def published(run_dir: Path, tmp_path: Path) -> Path:
+    return build_model_repo(run_dir, "sb3-prl/keydoor-dqn", tmp_path / "repo", video=False)
+
+
+def test_a_zip_entry_that_would_run_code_is_refused_named_and_never_run(
+    published: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    marker = tmp_path / MARKER
+    pickle.loads(pickle.dumps(_RunsCode(marker)))  # the payload works: it makes the file
+    assert marker.exists()
+    marker.unlink()
+    _tamper(published / "model.zip", published / "evil.zip", "policy_class", _RunsCode(marker))
+    (published / "evil.zip").replace(published / "model.zip")
+    with pytest.raises(UntrustedModelError, match=r"model.zip: entry 'policy_class' refers to "):
+        load_published(published)
+    assert main(["evaluate", str(published), "--games", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "entry 'policy_class' refers to pathlib" in err and "--trust" in err
+    assert not marker.exists()
+
+
+def test_loading_by_default_unpickles_nothing_and_acts_as_sb3s_load(
+    published: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    trusted, env = load_published(published, trust=True)
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("something was unpickled")
+
+    monkeypatch.setattr(cloudpickle, "loads", refuse)
+    monkeypatch.setattr(pickle, "loads", refuse)
+    safe, _ = load_published(published)
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        action, _ = safe.predict(obs, deterministic=True)
+        assert action == trusted.predict(obs, deterministic=True)[0]
+        obs, *_ = env.step(action)
+    assert type(safe.policy) is type(trusted.policy)
+    assert safe.observation_space == trusted.observation_space
+
+
+def test_a_config_may_import_only_from_sb3_prl_or_modules_the_user_names(
+    published: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    marker = tmp_path / MARKER
+    module = tmp_path / "their_atoms.py"
+    module.write_text(f"open({str(marker)!r}, 'w').close()\ndef subgoal(action): return None\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    config = yaml.safe_load((published / "config.yml").read_text())
+    config["env_kwargs"] = {"subgoal_fn": "their_atoms:subgoal"}
+    (published / "config.yml").write_text(yaml.safe_dump(config))
+    with pytest.raises(UntrustedModelError, match=r"env_kwargs.subgoal_fn=.*module 'their_atoms'"):
+        load_published(published)
+    assert not marker.exists() and "their_atoms" not in sys.modules
+    load_published(published, gym_packages=["their_atoms"])  # the user named it
+    assert marker.exists()
