@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import json
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -31,7 +34,9 @@ def test_rl_zoo_trains_and_enjoys_prl_dqn_on_keydoor(tmp_path: Path) -> None:
         "-conf",
         str(CONFIGS / "dqn.yml"),
         "-n",
-        "400",
+        "1500",
+        "-params",
+        "learning_starts:100",  # games are won by the end: success rates are not all 0
         "--eval-freq",
         "-1",
         "-f",
@@ -62,6 +67,114 @@ def test_rl_zoo_trains_and_enjoys_prl_dqn_on_keydoor(tmp_path: Path) -> None:
         cwd=tmp_path,
     )
     assert enjoy.returncode == 0, enjoy.stderr[-2000:]
+    # rl-zoo's own numbers: success_rate is a rate of games (the same as the callback's
+    # game/is_success_mean), while time/episodes counts subgoal attempts, game/games games.
+    last = _last_table(train.stdout)
+    assert last["success_rate"] == last["is_success_mean"] > 0
+    assert 0 < last["games"] < last["episodes"]
+    # sb3-prl evaluate reads the rl-zoo folder (OrderedDict YAML and all) and plays games.
+    evaluate = zoo("sb3-prl", "evaluate", str(run), "--games", "3", cwd=tmp_path)
+    assert evaluate.returncode == 0, evaluate.stderr[-2000:]
+    assert "(rl-zoo run) on sb3_prl/KeyDoor-v0, 3 games:" in evaluate.stdout
+    assert "success rate" in evaluate.stdout
+
+
+def _last_table(stdout: str) -> dict[str, float]:
+    """The last of SB3's logger tables in a training's stdout, as {key: value}."""
+    table: dict[str, float] = {}
+    for line in stdout.splitlines():
+        cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+        if len(cells) == 2 and cells[1]:
+            with contextlib.suppress(ValueError):
+                table[cells[0]] = float(cells[1])
+    return table
+
+
+def test_sb3s_success_rate_counts_games_and_game_metrics_count_them() -> None:
+    from stable_baselines3 import DQN
+
+    from sb3_prl.training import KEYDOOR_DQN, TrainConfig, make_env
+    from sb3_prl.zoo import GameMetricsCallback
+
+    env = make_env(TrainConfig())  # sb3-prl train's env: GameStatistics outside the wrapper
+    model = DQN("MultiInputPolicy", env, seed=0, **{**KEYDOOR_DQN, "learning_starts": 100})
+    metrics = GameMetricsCallback()
+    model.learn(1_500, callback=metrics)
+    games = len(env.get_wrapper_attr("get_episode_rewards")())  # the Monitor on the game
+    assert games == metrics.n_games > 1
+    # SB3 keeps its last 100: one entry per game in both, success read where a game ends.
+    assert len(model.ep_success_buffer) == len(model.ep_info_buffer) == min(games, 100)
+    recent = [bool(game["is_success"]) for game in metrics.games]  # also the last 100 games
+    assert list(model.ep_success_buffer) == recent
+    assert model._episode_num > games  # SB3's "episodes" are subgoal attempts
+
+
+def test_rl_zoo_is_run_with_one_torch_thread_unless_told(monkeypatch: pytest.MonkeyPatch) -> None:
+    import rl_zoo3.train
+
+    from sb3_prl.zoo import run_zoo
+
+    seen: list[list[str]] = []
+    monkeypatch.setattr(rl_zoo3.train, "train", lambda: seen.append(list(sys.argv)))
+    run_zoo("train", ["--algo", "dqn"])
+    run_zoo("train", ["--algo", "dqn", "--num-threads", "2"])
+    assert seen[0][-2:] == ["--num-threads", "1"] and seen[1].count("--num-threads") == 1
+
+
+def test_prl_options_reach_the_training_and_the_evaluation_envs() -> None:
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_prl.wrapper import find_prl_wrapper
+    from sb3_prl.zoo import ZooPRLDQN
+
+    options = {"max_subgoal_steps": 7, "intrinsic_reward": 2.5, "deviation_penalty": 0.3}
+    train_env = make_vec_env("sb3_prl/KeyDoor-PRL-v0")
+    eval_env = make_vec_env("sb3_prl/KeyDoor-PRL-v0")
+    model = ZooPRLDQN("MultiInputPolicy", train_env, prl_options=options, learning_starts=10)
+    model.learn(20, callback=[EvalCallback(eval_env, eval_freq=10_000)])
+    for env in (train_env, eval_env):
+        prl = find_prl_wrapper(env.envs[0])
+        assert prl is not None
+        assert (prl.max_subgoal_steps, prl.intrinsic_weight, prl.deviation_penalty) == (7, 2.5, 0.3)
+
+
+def test_two_optuna_workers_fill_one_study_with_prl_options(tmp_path: Path) -> None:
+    """rl-zoo's own -optimize, two processes, one journal storage (as on one machine)."""
+    import optuna
+
+    from sb3_prl.zoo import convert_prl_dqn_params
+
+    storage = tmp_path / "study.log"
+    command = ["sb3-prl", "zoo", "train", "--algo", "prl_dqn", "--env", "sb3_prl/KeyDoor-v0"]
+    command += ["-conf", str(CONFIGS / "dqn.yml"), "-optimize", "--storage", str(storage)]
+    command += ["--study-name", "prl", "--n-trials", "2", "-n", "200", "--n-evaluations", "1"]
+    command += ["--eval-episodes", "1", "--sampler", "random", "--pruner", "none"]
+    command += ["--no-optim-plots", "-f", "logs", "--optimization-log-path", "opt"]
+    workers = [
+        subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        for _ in range(2)
+    ]
+    outputs = [worker.communicate(timeout=240)[0].decode() for worker in workers]
+    assert [worker.returncode for worker in workers] == [0, 0], outputs[0][-2000:]
+    backend = optuna.storages.journal.JournalFileBackend(str(storage))
+    study = optuna.load_study(study_name="prl", storage=optuna.storages.JournalStorage(backend))
+    trials = study.get_trials(states=[optuna.trial.TrialState.COMPLETE])
+    assert len(trials) == 4  # 2 workers x 2 trials, all in the one study
+    for trial in trials:
+        assert {"max_subgoal_steps", "intrinsic_reward", "deviation_penalty", "exploration"} <= set(
+            trial.params
+        )
+        assert {"learning_rate", "one_minus_gamma"} <= set(trial.params)  # DQN's own too
+        hyperparams = convert_prl_dqn_params(trial.params)  # rl-zoo's --trial-id path
+        assert hyperparams["prl_options"]["max_subgoal_steps"] == trial.params["max_subgoal_steps"]
+        per_subgoal = trial.params["exploration"] == "per_subgoal"
+        assert ("subgoal_exploration" in hyperparams) == per_subgoal
+        # The model of the trial got them (rl-zoo saves each trial's best model).
+        with zipfile.ZipFile(tmp_path / "opt" / f"trial_{trial.number}" / "best_model.zip") as z:
+            data = json.loads(z.read("data"))
+        assert data["prl_options"] == hyperparams["prl_options"]
+        assert (data["subgoal_exploration"] is not None) == per_subgoal
 
 
 def test_sb3_prl_zoo_registers_hdqn_for_rl_zoo(tmp_path: Path) -> None:
