@@ -13,8 +13,9 @@ Protocols: ``standard`` (every attempt follows the game) and ``curriculum``
 (sb3_prl.curriculum.SubgoalCurriculum: archived starts per subgoal; every step counts).
 
 Each run writes, as it goes, under ``--out-dir`` (benchmarks/results/montezuma/):
-``<run>_games.csv`` (a row per training game), ``<run>_eval.csv`` (the greedy curve) and,
-when it ends, ``<run>.json``. ``--summarize`` merges every run there into
+``<run>_games.csv`` (a row per training game), ``<run>_eval.csv`` (the greedy curve),
+``<run>_model.zip`` (the policy at the last evaluation, then the final one) and, when it
+ends, ``<run>.json``. ``--summarize`` merges every run there into
 benchmarks/results/montezuma_summary.json and draws montezuma_eval.png (greedy door rate
 vs steps) and montezuma_train.png (100-game average training reward vs games), the mean
 over seeds with a min-max band. Two runs at once on 2 cores::
@@ -80,12 +81,16 @@ class Args:
     restore_prob: float = 0.5  # curriculum: after a failure, restore an archived start
     restart_prob: float = 0.0  # curriculum: after a failure, restart the game
     rehearsal: float = 0.1  # curriculum: weight floor of a mastered subgoal
+    focus: str = "plan"  # curriculum: restore subgoals of real-reset plans ("plan") or "all"
+    timeout_terminates: bool = False  # a subgoal timeout is a failure, not a truncation
+    n_steps: int = 1  # n-step returns (sb3_prl.buffers.DictNStepReplayBuffer) when > 1
     eval_freq: int = 25_000
     eval_games: int = 10
     final_eval_games: int = 100
-    eval_max_game_steps: int = 2_000  # a greedy game opens a door in ~320 steps or not at all
+    eval_max_game_steps: int = 1_500  # a greedy game opens a door in ~320 steps or not at all
     out_dir: str = str(RESULTS / "montezuma")
     threads: int = 1  # torch threads: one is fastest for these small nets on 2 cores
+    variant: str = ""  # a label for these settings, part of the run's name (e.g. "nstep3")
     summarize: bool = False
 
 
@@ -102,6 +107,8 @@ def make_env(method: str, protocol: str, args: Args, *, evaluation: bool = False
         "max_subgoal_steps": args.max_subgoal_steps,
         "max_game_steps": args.eval_max_game_steps if evaluation else args.max_game_steps,
     }
+    if method != "dqn":
+        common["timeout_terminates"] = args.timeout_terminates
     if method == "dqn":
         # The same game and observation, extrinsic reward only, one game per episode;
         # the wrapper is kept only to end the game at the door as PRL's games end.
@@ -114,6 +121,7 @@ def make_env(method: str, protocol: str, args: Args, *, evaluation: bool = False
             restore_prob=args.restore_prob,
             restart_prob=args.restart_prob,
             rehearsal=args.rehearsal,
+            focus=args.focus,
         )
     return env
 
@@ -133,6 +141,11 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         "device": args.device,
         "policy_kwargs": {"net_arch": [256, 256]} if args.obs == "ram" else {},
     }
+    if args.n_steps > 1:
+        from sb3_prl.buffers import DictNStepReplayBuffer
+
+        hyper["replay_buffer_class"] = DictNStepReplayBuffer
+        hyper["replay_buffer_kwargs"] = {"n_steps": args.n_steps, "gamma": args.gamma}
     if method == "prl-eps":
         exploration = {"anneal_attempts": args.anneal_attempts}
         return PRLDQN("MultiInputPolicy", env, subgoal_exploration=exploration, **hyper)
@@ -172,13 +185,15 @@ class Progress(BaseCallback):
         self.games = csv.writer(self.games_file)
         self.evals = csv.writer(self.eval_file)
         self.games.writerow(["game", "step", "reward", "length", "success", "restores"])
-        self.evals.writerow(["step", "games", "door_rate", "mean_reward", "wall_s"])
+        self.evals.writerow(
+            ["step", "games", "door_rate", "mean_reward", "subgoals_per_game", "wall_s"]
+        )
         self.rewards: list[float] = []
         self.game_steps: list[int] = []
         self.curve: list[dict[str, float]] = []
         self.start = time.perf_counter()
         self.eval_s = 0.0
-        self.run = run
+        self.run, self.out = run, out
 
     def _on_step(self) -> bool:
         for info in self.locals["infos"]:
@@ -209,8 +224,10 @@ class Progress(BaseCallback):
             "step": self.num_timesteps,
             "door_rate": result.success_rate,
             "mean_reward": result.mean_reward,
+            "subgoals_per_game": reached_per_game(result),
         }
         self.curve.append(point)
+        self.model.save(self.out / f"{self.run}_model.zip")  # the latest policy, for replays
         wall = round(time.perf_counter() - self.start)
         self.evals.writerow(
             [self.num_timesteps, self.args.eval_games, *list(point.values())[1:], wall]
@@ -219,13 +236,22 @@ class Progress(BaseCallback):
         recent = np.mean(self.rewards[-WINDOW:]) if self.rewards else 0.0
         print(
             f"  {self.run}: step {self.num_timesteps}, games {len(self.rewards)}, train avg "
-            f"{recent:.1f}, greedy door rate {result.success_rate:.0%}, wall {wall} s",
+            f"{recent:.1f}, greedy door rate {result.success_rate:.0%}, subgoals reached per "
+            f"greedy game {point['subgoals_per_game']:.1f}, wall {wall} s",
             flush=True,
         )
 
     def _on_training_end(self) -> None:
         self.games_file.close()
         self.eval_file.close()
+
+
+def reached_per_game(result: Any) -> float:
+    """Subgoals a greedy game reached on average: how far along the plan play gets."""
+    reached = sum(
+        result.subgoal_success[k] * result.subgoal_attempts[k] for k in result.subgoal_attempts
+    )
+    return round(reached / max(1, result.n_games), 2)
 
 
 def first_reaching(rewards: list[float], threshold: float) -> int | None:
@@ -237,7 +263,8 @@ def first_reaching(rewards: list[float], threshold: float) -> int | None:
 
 
 def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[str, Any]:
-    name = f"{method}_{protocol}_s{seed}"
+    label = f"{method}+{args.variant}" if args.variant else method
+    name = f"{label}_{protocol}_s{seed}"
     env = make_env(method, protocol, args)
     eval_env = make_env(method, protocol, args, evaluation=True)
     eval_env.reset(seed=10_000 + seed)  # the eval games' own stream, apart from training
@@ -249,13 +276,13 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
     train_s = time.perf_counter() - start - progress.eval_s
     greedy = evaluate_games(model, eval_env, args.final_eval_games, seed=None)
     noisy = evaluate_games(
-        EpsilonGreedy(model, 0.05, seed), eval_env, args.final_eval_games, seed=None
+        EpsilonGreedy(model, 0.05, seed), eval_env, args.final_eval_games // 2, seed=None
     )
     rewards = progress.rewards
     to_400 = first_reaching(rewards, 400)
     curriculum = env if isinstance(env, SubgoalCurriculum) else None
     record = {
-        "method": method,
+        "method": label,
         "protocol": protocol,
         "seed": seed,
         "steps": args.steps,
@@ -267,8 +294,10 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
         "eval_success": greedy.success_rate,
         "eval_mean_reward": greedy.mean_reward,
         "eval_success_eps005": noisy.success_rate,
+        "eval_games_eps005": args.final_eval_games // 2,
         "eval_games": args.final_eval_games,
         "eval_subgoal_success": greedy.subgoal_success,
+        "eval_subgoals_per_game": reached_per_game(greedy),
         "eval_curve": progress.curve,
         "restores": curriculum.restores if curriculum else 0,
         "starts": dict(curriculum.starts) if curriculum else {},
@@ -283,6 +312,7 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
         "reset to door, game over or time limit), restores included in their rewards",
         "command": "python benchmarks/montezuma.py " + " ".join(sys.argv[1:]),
     }
+    model.save(out / f"{name}_model.zip")
     tmp = out / f"{name}.json.tmp"
     tmp.write_text(json.dumps(record, indent=2))
     tmp.replace(out / f"{name}.json")

@@ -28,7 +28,7 @@ policy by whole games from real resets, with no curriculum (:func:`evaluate_game
 from __future__ import annotations
 
 from collections import defaultdict, deque
-from typing import Any
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -53,6 +53,10 @@ class SubgoalCurriculum(gym.Wrapper):
     :param rehearsal: the floor of a subgoal's weight, however well it is mastered.
     :param archive_size: start states kept per subgoal (a reservoir sample).
     :param window: attempts over which a subgoal's success rate is measured.
+    :param focus: ``"plan"``: restore only subgoals of a plan made at a real reset (the
+        main line; detours after a mistake are practised when play meets them, but not
+        restored: in Montezuma they were a third of all restores and none of them helps
+        to win). ``"all"``: every archived subgoal.
     :param seed: seeds the curriculum's own draws (a seeded ``reset`` does too).
     """
 
@@ -64,6 +68,7 @@ class SubgoalCurriculum(gym.Wrapper):
         rehearsal: float = 0.1,
         archive_size: int = 32,
         window: int = 50,
+        focus: Literal["plan", "all"] = "plan",
         seed: int | None = None,
     ) -> None:
         super().__init__(env)
@@ -88,6 +93,10 @@ class SubgoalCurriculum(gym.Wrapper):
                 "restoring an ALE snapshot rewinds the emulator's frame counter, and with it "
                 "the game's time limit: give the PRL env max_game_steps= (e.g. 27000)"
             )
+        if focus not in ("plan", "all"):
+            raise ValueError(f"focus must be 'plan' or 'all', got {focus!r}")
+        self.focus = focus
+        self.main_line: set[str] = set()
         self.prl: PlannerGuidedWrapper = prl
         self.restore_prob = float(restore_prob)
         self.restart_prob = float(restart_prob)
@@ -110,8 +119,13 @@ class SubgoalCurriculum(gym.Wrapper):
         return float(np.mean(recent)) if recent else 0.0
 
     def weights(self) -> dict[str, float]:
-        """Each archived subgoal's weight of being the next restored start."""
-        return {g: max(self.rehearsal, 1.0 - self.success(g)) for g in self.archive}
+        """Each restorable subgoal's weight of being the next restored start."""
+        return {g: max(self.rehearsal, 1.0 - self.success(g)) for g in self._restorable()}
+
+    def _restorable(self) -> list[str]:
+        if self.focus == "all":
+            return list(self.archive)
+        return [g for g in self.archive if g in self.main_line]
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -123,7 +137,7 @@ class SubgoalCurriculum(gym.Wrapper):
             how = "reset"
         elif self._last_failed:
             draw = self._rng.random()
-            if draw < self.restore_prob and self.archive:
+            if draw < self.restore_prob and self._restorable():
                 how = "restore"
             elif draw < self.restore_prob + self.restart_prob:
                 how = "restart"
@@ -136,6 +150,7 @@ class SubgoalCurriculum(gym.Wrapper):
             self._remember(str(info["subgoal"]))
         if how in ("reset", "restart"):
             self._game_restores = 0
+            self.main_line.update(info.get("plan", ()))
         self._needs_reset = False
         self._last_failed = False
         self.starts[how] += 1
@@ -165,8 +180,9 @@ class SubgoalCurriculum(gym.Wrapper):
                 kept[slot] = self.prl.get_state()
 
     def _restore(self) -> tuple[Any, dict[str, Any]]:
-        names = list(self.archive)
-        weights = np.array([max(self.rehearsal, 1.0 - self.success(g)) for g in names])
+        weighted = self.weights()
+        names = list(weighted)
+        weights = np.array([weighted[g] for g in names])
         subgoal = names[int(self._rng.choice(len(names), p=weights / weights.sum()))]
         kept = self.archive[subgoal]
         snapshot = kept[int(self._rng.integers(len(kept)))]

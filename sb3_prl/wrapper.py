@@ -153,6 +153,12 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     :param max_game_steps: end a game (truncated) after this many steps since its real
         reset. Needed with snapshot restores (:meth:`get_state`), which rewind an
         emulator's own frame counter and so its time limit; None leaves it to the env.
+    :param timeout_terminates: a subgoal's step limit ends its attempt as a failure
+        (terminated, no reward) instead of a truncation. A truncated attempt is
+        bootstrapped, so standing still until the limit is valued almost as highly as any
+        move and, with DQN's overestimation, can come to look best; a terminal timeout
+        grounds it at zero. The observation does not show the steps left, so this is a
+        deliberate approximation, as in h-DQN's controller episodes.
     :param hindsight: on a deviation, also report the subgoals of the other valid steps
         the agent did instead (:meth:`hindsight_subgoals`) in ``info["hindsight_goals"]``
         (desired-goal vectors) and ``info["hindsight_rewards"]`` (this step's reward under
@@ -184,6 +190,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         task_cache_size: int = 64,
         max_game_steps: int | None = None,
         hindsight: bool = False,
+        timeout_terminates: bool = False,
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self,
@@ -207,6 +214,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             task_cache_size=task_cache_size,
             max_game_steps=max_game_steps,
             hindsight=hindsight,
+            timeout_terminates=timeout_terminates,
         )
         gym.Wrapper.__init__(self, env)
         if reward_mode not in ("intrinsic", "extrinsic", "both"):
@@ -247,6 +255,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if hindsight and not end_on_subgoal:
             raise ValueError("hindsight needs end_on_subgoal=True: an attempt must be an episode")
         self.hindsight = hindsight
+        self.timeout_terminates = bool(timeout_terminates)
         self.end_on_subgoal = end_on_subgoal
         self.end_game_on_goal = end_game_on_goal
         self.on_unsolvable = on_unsolvable
@@ -321,7 +330,10 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> np.ndarray:
         """A controller episode terminates when its subgoal is reached or has failed."""
-        return self._goal_reached(achieved_goal, desired_goal) | _info_flag(info, "deviation")
+        ended = self._goal_reached(achieved_goal, desired_goal) | _info_flag(info, "deviation")
+        if self.timeout_terminates:
+            ended = ended | _info_flag(info, "subgoal_timeout")
+        return ended
 
     def compute_truncated(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
@@ -414,7 +426,13 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 "replans": self.tracker.replans - self._game_replans_start,
             }
         if self.end_on_subgoal:
-            episode_terminated = terminated or achieved or deviated or (game_over and not truncated)
+            episode_terminated = (
+                terminated
+                or achieved
+                or deviated
+                or (game_over and not truncated)
+                or (timeout and self.timeout_terminates)
+            )
             episode_truncated = not episode_terminated and (truncated or timeout)
         else:
             episode_terminated = terminated or (goal_reached and self.end_game_on_goal)

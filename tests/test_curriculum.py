@@ -74,7 +74,7 @@ def test_a_game_counts_every_step_and_its_restores() -> None:
 
 
 def test_unmastered_subgoals_weigh_more_than_mastered_ones() -> None:
-    env = SubgoalCurriculum(make_keydoor_prl_env(), rehearsal=0.1, window=4)
+    env = SubgoalCurriculum(make_keydoor_prl_env(), rehearsal=0.1, window=4, focus="all")
     env.reset(seed=0)
     env.archive["(mastered)"] = []
     env.archive["(hard)"] = []
@@ -83,6 +83,18 @@ def test_unmastered_subgoals_weigh_more_than_mastered_ones() -> None:
     weights = env.weights()
     assert weights["(mastered)"] == pytest.approx(0.1)  # the rehearsal floor
     assert weights["(hard)"] == pytest.approx(0.75)
+
+
+def test_only_subgoals_of_a_plan_from_a_real_reset_are_restored() -> None:
+    env = SubgoalCurriculum(make_keydoor_prl_env(max_subgoal_steps=2), restore_prob=0.0)
+    _, info = env.reset(seed=0)
+    assert env.main_line == set(info["plan"])
+    for _ in range(30):
+        fail_once(env)
+        env.reset()
+    detours = set(env.archive) - env.main_line
+    assert detours  # failures lead off the plan, and those starts are archived...
+    assert set(env.weights()) == set(env.archive) & env.main_line  # ...but not restored
 
 
 def test_the_archive_keeps_at_most_archive_size_starts_per_subgoal() -> None:
