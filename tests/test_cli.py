@@ -156,7 +156,7 @@ def test_zoo_yaml_is_read_safely(tmp_path: Path, run_dir: Path) -> None:
     args = read_yaml(zoo / "sb3_prl-KeyDoor-v0" / "args.yml")
     assert args["env"] == "sb3_prl/KeyDoor-v0" and isinstance(args, dict)
     evil = tmp_path / "evil.yml"
-    evil.write_text("!!python/object/apply:os.system ['touch pwned']\n")
+    evil.write_text(f"!!python/object/apply:os.system ['touch {tmp_path / 'pwned'}']\n")
     with pytest.raises(ValueError, match=r"evil.yml: not YAML that can be read safely"):
         read_yaml(evil)
     assert not (tmp_path / "pwned").exists()
