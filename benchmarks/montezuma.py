@@ -37,6 +37,7 @@ import json
 import sys
 import time
 from dataclasses import asdict, dataclass, fields
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -89,6 +90,7 @@ class Args:
     final_eval_games: int = 100
     eval_max_game_steps: int = 1_500  # a greedy game opens a door in ~320 steps or not at all
     out_dir: str = str(RESULTS / "montezuma")
+    n_envs: int = 1  # > 1: SubprocVecEnv, one process per env (more cores)
     threads: int = 1  # torch threads: one is fastest for these small nets on 2 cores
     variant: str = ""  # a label for these settings, part of the run's name (e.g. "nstep3")
     summarize: bool = False
@@ -212,7 +214,11 @@ class Progress(BaseCallback):
                     ]
                 )
                 self.games_file.flush()
-        if self.num_timesteps % self.args.eval_freq == 0:
+        n_envs = self.training_env.num_envs
+        if (
+            self.num_timesteps // self.args.eval_freq
+            > (self.num_timesteps - n_envs) // self.args.eval_freq
+        ):
             self.evaluate()
         return True
 
@@ -265,7 +271,12 @@ def first_reaching(rewards: list[float], threshold: float) -> int | None:
 def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[str, Any]:
     label = f"{method}+{args.variant}" if args.variant else method
     name = f"{label}_{protocol}_s{seed}"
-    env = make_env(method, protocol, args)
+    env: Any = make_env(method, protocol, args)
+    if args.n_envs > 1:  # for bigger machines: one process per env, game stats from infos
+        from stable_baselines3.common.vec_env import SubprocVecEnv
+
+        env.close()
+        env = SubprocVecEnv([partial(make_env, method, protocol, args)] * args.n_envs)
     eval_env = make_env(method, protocol, args, evaluation=True)
     eval_env.reset(seed=10_000 + seed)  # the eval games' own stream, apart from training
     model = make_model(method, env, args, seed)
@@ -280,7 +291,17 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
     )
     rewards = progress.rewards
     to_400 = first_reaching(rewards, 400)
-    curriculum = env if isinstance(env, SubgoalCurriculum) else None
+    if args.n_envs > 1:
+        restores = sum(env.get_attr("restores")) if protocol == "curriculum" else 0
+        starts: dict[str, int] = {}
+        if protocol == "curriculum":
+            for env_starts in env.get_attr("starts"):
+                for how, count in env_starts.items():
+                    starts[how] = starts.get(how, 0) + count
+    elif isinstance(env, SubgoalCurriculum):
+        restores, starts = env.restores, dict(env.starts)
+    else:
+        restores, starts = 0, {}
     record = {
         "method": label,
         "protocol": protocol,
@@ -299,8 +320,8 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
         "eval_subgoal_success": greedy.subgoal_success,
         "eval_subgoals_per_game": reached_per_game(greedy),
         "eval_curve": progress.curve,
-        "restores": curriculum.restores if curriculum else 0,
-        "starts": dict(curriculum.starts) if curriculum else {},
+        "restores": restores,
+        "starts": starts,
         "wall_s": round(time.perf_counter() - start, 1),
         "train_s": round(train_s, 1),
         "steps_per_s": round(args.steps / train_s, 1),

@@ -158,3 +158,29 @@ def test_prl_dqn_learns_the_toy_from_curriculum_starts_judged_from_real_resets()
     assert env.restores > 100
     result = evaluate_games(model, make_keydoor_prl_env(size=9, max_steps=200), n_games=20)
     assert result.success_rate >= 0.9
+
+
+def make_curriculum_env() -> SubgoalCurriculum:
+    return SubgoalCurriculum(
+        make_keydoor_prl_env(max_steps=30, max_subgoal_steps=3), restore_prob=0.5, seed=0
+    )
+
+
+def test_games_stay_counted_right_in_subprocesses() -> None:
+    """Every step of every env lands in exactly one game, restores included."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    env = SubprocVecEnv([make_curriculum_env] * 2, start_method="spawn")
+    env.seed(0)
+    env.reset()
+    steps, lengths, restores = 150, [0, 0], [0, 0]
+    for _ in range(steps):
+        *_, infos = env.step(np.array([env.action_space.sample() for _ in range(2)]))
+        for i, info in enumerate(infos):
+            if "game_episode" in info:
+                lengths[i] += info["game_episode"]["l"]
+                restores[i] += info["game_episode"]["restores"]
+    in_progress = [prl._game_length for prl in env.get_attr("prl")]
+    env.close()
+    assert [done + now for done, now in zip(lengths, in_progress, strict=True)] == [steps] * 2
+    assert sum(restores) > 0

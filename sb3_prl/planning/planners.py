@@ -61,6 +61,15 @@ class PyperplanPlanner(Planner):
         # so one instance per grounded task serves every replan.
         self._heuristics: weakref.WeakKeyDictionary[GroundedTask, Any] = weakref.WeakKeyDictionary()
 
+    def __getstate__(self) -> dict[str, Any]:
+        # The heuristic cache is rebuilt on demand; a WeakKeyDictionary does not pickle
+        # (SubprocVecEnv's get_attr, copy.deepcopy of an env).
+        return {**self.__dict__, "_heuristics": None}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._heuristics = weakref.WeakKeyDictionary()
+
     def solve(self, task: GroundedTask, state: State) -> Plan | None:
         pyperplan_task = task.pyperplan_task(state)
         search = SEARCHES[self.search]
