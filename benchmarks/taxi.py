@@ -4,7 +4,8 @@ Both are SB3's DQN, trained side by side on Taxi (gymnasium 1.4's Taxi-v4, whose
 default dynamics are Taxi-v3's), with the same one-hot observation. PRL-DQN learns the
 planner's subgoals (one move, a pick-up, a drop-off) from the intrinsic reward; flat DQN
 learns from Taxi's reward. Every ``eval_every`` steps the greedy policy plays the same
-``eval_games`` episodes (seeds 0..n-1) in lockstep, and its mean extrinsic return is
+``eval_games`` episodes (seeds 0..n-1, with the package's game loop,
+:func:`sb3_prl.evaluation.evaluate_games`), and its mean extrinsic return is
 compared with the optimal mean return of those episodes (breadth-first search over
 Taxi's transition table). A run stops once it is optimal on ``confirm`` evaluations in
 a row, or at ``max_steps``.
@@ -28,7 +29,9 @@ import torch
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_prl.common.contract import Predictor
 from sb3_prl.envs.taxi import ENV_ID, make_taxi_base_env, make_taxi_prl_env
+from sb3_prl.evaluation import evaluate_games
 
 PRL_DQN: dict[str, Any] = {
     "learning_rate": 1e-3,
@@ -68,7 +71,7 @@ class Args:
 
 def optimal_return(state: int, env: gym.Env) -> float:
     """Taxi's best return from ``state``: 21 minus the fewest actions to a drop-off."""
-    table: Any = env.unwrapped.P  # type: ignore[attr-defined]
+    table: Any = env.unwrapped.get_wrapper_attr("P")
     depth = {state: 0}
     queue = deque([state])
     while queue:
@@ -89,42 +92,20 @@ def optimal_mean(games: int) -> float:
     return float(np.mean(returns))
 
 
-def lockstep_return(model: DQN, envs: list[gym.Env], prl: bool) -> float:
-    """Mean extrinsic return of the greedy policy, one game per env (seed = its index).
+def greedy_return(model: Predictor, env: gym.Env, games: int) -> float:
+    """Mean extrinsic return of the greedy policy over ``games`` games, seeds 0..games-1.
 
-    All games advance together so that the network is called once per step for all.
-    A PRL controller episode that ends before the game does is followed by a reset,
-    which continues the game.
+    On the PRL env a game spans many controller episodes; evaluate_games plays it whole.
     """
-    obs = [env.reset(seed=seed)[0] for seed, env in enumerate(envs)]
-    totals = np.zeros(len(envs))
-    running = list(range(len(envs)))
-    while running:
-        batch = (
-            {key: np.stack([obs[i][key] for i in running]) for key in obs[running[0]]}
-            if prl
-            else np.stack([obs[i] for i in running])
-        )
-        actions, _ = model.predict(batch, deterministic=True)
-        still = []
-        for i, action in zip(running, actions, strict=True):
-            obs[i], reward, terminated, truncated, info = envs[i].step(int(action))
-            totals[i] += info.get("extrinsic_reward", reward)
-            game_over = "game_episode" in info if prl else terminated or truncated
-            if not game_over:
-                if terminated or truncated:
-                    obs[i], _ = envs[i].reset()
-                still.append(i)
-        running = still
-    return float(totals.mean())
+    return evaluate_games(model, env, games, seed=0).mean_reward
 
 
 class OptimalityCallback(BaseCallback):
     """Evaluate every ``every`` steps; stop once optimal ``confirm`` times in a row."""
 
-    def __init__(self, envs: list[gym.Env], prl: bool, target: float, args: Args) -> None:
+    def __init__(self, env: gym.Env, target: float, args: Args) -> None:
         super().__init__()
-        self.envs, self.prl, self.target, self.args = envs, prl, target, args
+        self.env, self.target, self.args = env, target, args
         self.curve: list[tuple[int, float]] = []
         self.first_optimal: int | None = None
         self._streak = 0
@@ -132,7 +113,7 @@ class OptimalityCallback(BaseCallback):
     def _on_step(self) -> bool:
         if self.num_timesteps % self.args.eval_every:
             return True
-        mean = lockstep_return(self.model, self.envs, self.prl)  # type: ignore[arg-type]
+        mean = greedy_return(self.model, self.env, self.args.eval_games)
         self.curve.append((self.num_timesteps, round(mean, 3)))
         optimal = mean >= self.target - 1e-9
         self._streak = self._streak + 1 if optimal else 0
@@ -147,13 +128,13 @@ def run(method: str, args: Args, target: float) -> dict[str, Any]:
     prl = method == "prl-dqn"
     if prl:
         env = make_taxi_prl_env(max_subgoal_steps=20)
-        envs = [make_taxi_prl_env(max_subgoal_steps=20) for _ in range(args.eval_games)]
+        eval_env = make_taxi_prl_env(max_subgoal_steps=20)
         model = DQN("MultiInputPolicy", env, seed=args.seed, **PRL_DQN)
     else:
         env = make_taxi_base_env()
-        envs = [make_taxi_base_env() for _ in range(args.eval_games)]
+        eval_env = make_taxi_base_env()
         model = DQN("MlpPolicy", env, seed=args.seed, **FLAT_DQN)
-    callback = OptimalityCallback(envs, prl, target, args)
+    callback = OptimalityCallback(eval_env, target, args)
     start = time.perf_counter()
     model.learn(args.max_steps, callback=callback)
     return {

@@ -41,7 +41,8 @@ from stable_baselines3.common.buffers import DictReplayBuffer, NStepReplayBuffer
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_prl.wrapper import PlannerGuidedWrapper
+from sb3_prl.common import contract as keys
+from sb3_prl.goals import goal_reached
 
 
 class _Rows:
@@ -94,7 +95,7 @@ class DictNStepReplayBuffer(DictReplayBuffer, NStepReplayBuffer):
         gamma: float = 0.99,
         goal_balanced: bool = False,
         hindsight: bool = False,
-        goal_key: str = "desired_goal",
+        goal_key: str = keys.DESIRED_GOAL,
     ) -> None:
         super().__init__(
             buffer_size,
@@ -108,7 +109,7 @@ class DictNStepReplayBuffer(DictReplayBuffer, NStepReplayBuffer):
         if n_steps < 1:
             raise ValueError(f"n_steps must be >= 1, got {n_steps}")
         needed = {goal_key} if goal_balanced else set()
-        needed |= {goal_key, "achieved_goal"} if hindsight else set()
+        needed |= {goal_key, keys.ACHIEVED_GOAL} if hindsight else set()
         missing = needed - set(observation_space.spaces)
         if missing:
             raise ValueError(f"goal_balanced/hindsight need observation keys {sorted(missing)}")
@@ -147,10 +148,11 @@ class DictNStepReplayBuffer(DictReplayBuffer, NStepReplayBuffer):
         self._attempt_length += 1
         if np.asarray(done).reshape(-1)[0]:
             length, self._attempt_length = self._attempt_length, 0
-            goals = infos[0].get("hindsight_goals")
+            goals = infos[0].get(keys.HINDSIGHT_GOALS)
             # An attempt longer than the buffer has overwritten its own beginning.
             if goals is not None and length <= self.buffer_size:
-                self._relabel(length, np.asarray(goals), np.asarray(infos[0]["hindsight_rewards"]))
+                rewards = np.asarray(infos[0][keys.HINDSIGHT_REWARDS])
+                self._relabel(length, np.asarray(goals), rewards)
 
     def _store(
         self,
@@ -174,12 +176,11 @@ class DictNStepReplayBuffer(DictReplayBuffer, NStepReplayBuffer):
         obs = {key: array[rows, 0] for key, array in self.observations.items()}
         next_obs = {key: array[rows, 0] for key, array in self.next_observations.items()}
         actions, stored_rewards = self.actions[rows, 0], self.rewards[rows, 0]
-        reached = PlannerGuidedWrapper._goal_reached
         for goal, reward in zip(goals, rewards, strict=True):
             # The env said so, but a goal that held at the start or does not hold at the
             # end would pay for standing still: never store that.
-            if reached(obs["achieved_goal"][0], goal) or not reached(
-                next_obs["achieved_goal"][-1], goal
+            if goal_reached(obs[keys.ACHIEVED_GOAL][0], goal) or not goal_reached(
+                next_obs[keys.ACHIEVED_GOAL][-1], goal
             ):
                 continue
             for t in range(length):
@@ -213,10 +214,13 @@ class DictNStepReplayBuffer(DictReplayBuffer, NStepReplayBuffer):
     def _get_samples(  # type: ignore[override]
         self, batch_inds: np.ndarray, env: VecNormalize | None = None
     ) -> DictReplayBufferSamples:
-        rows = copy.copy(self)  # shares the arrays; only the observations are seen as rows
-        rows.observations = _Rows(self.observations)  # type: ignore[assignment]
-        rows.next_observations = _Rows(self.next_observations)  # type: ignore[assignment]
-        return DictReplayBufferSamples(*NStepReplayBuffer._get_samples(rows, batch_inds, env))
+        # A shallow copy shares the arrays; only its observations are seen as rows. It is a
+        # duck of the buffer, typed as one.
+        rows: Any = copy.copy(self)
+        rows.observations = _Rows(self.observations)
+        rows.next_observations = _Rows(self.next_observations)
+        samples: Any = NStepReplayBuffer._get_samples(rows, batch_inds, env)
+        return DictReplayBufferSamples(*samples)
 
     def _samples_at(
         self, batch_inds: np.ndarray, env_indices: np.ndarray, env: VecNormalize | None

@@ -8,10 +8,13 @@ the start of each game, and the replans per game.
 from __future__ import annotations
 
 from collections import defaultdict, deque
+from typing import Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_prl.common import contract as keys
+from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
 from sb3_prl.evaluation import subgoal_group
 
 
@@ -30,19 +33,20 @@ class SubgoalMetricsCallback(BaseCallback):
         self.outcomes: dict[str, deque[bool]] = defaultdict(lambda: deque(maxlen=window))
         self.attempts: dict[str, int] = defaultdict(int)
         self.successes: dict[str, int] = defaultdict(int)
-        self.games: deque[dict[str, float]] = deque(maxlen=window)
+        self.games: deque[dict[str, Any]] = deque(maxlen=window)  # GameEpisode dicts
 
     def _on_step(self) -> bool:
         for info in self.locals.get("infos", []):
-            outcome = info.get("subgoal_outcome")
-            if outcome in ("achieved", "deviated", "timeout"):
-                key = subgoal_group(info["subgoal"], self.group)
-                self.outcomes[key].append(outcome == "achieved")
+            outcome = attempt_outcome(info)
+            if outcome is not None:
+                key = subgoal_group(info[keys.SUBGOAL], self.group)
+                achieved = outcome is SubgoalOutcome.ACHIEVED
+                self.outcomes[key].append(achieved)
                 self.attempts[key] += 1
-                self.successes[key] += outcome == "achieved"
+                self.successes[key] += achieved
                 self.logger.record(f"subgoal/success/{key}", float(np.mean(self.outcomes[key])))
                 self.logger.record(f"subgoal/attempts/{key}", self.attempts[key])
-            game = info.get("game_episode")
+            game = info.get(keys.GAME_EPISODE)
             if game is not None:
                 self.games.append(game)
                 for name in ("r", "l", "is_success", "replans", "plan_length"):

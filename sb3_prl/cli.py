@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from sb3_prl.common.errors import ConfigError
 from sb3_prl.planning import GroundedTask, PlanningError, make_planner
 
 DEFAULT_EVAL_GAMES = 50  # train, evaluate and publish (sb3_prl.training.DEFAULT_EVAL_GAMES)
@@ -144,21 +145,12 @@ def _build_parser() -> argparse.ArgumentParser:
     zoo.add_argument("zoo_args", nargs=argparse.REMAINDER, help="rl-zoo's own arguments")
 
     general = commands.add_parser(
-        "generalize", help="train on small DoorKey layouts, test zero-shot on unseen/larger ones"
+        "generalize",
+        help="the zero-shot DoorKey study of benchmarks/generalize.py (a source checkout's); "
+        "its own --help lists the options",
+        add_help=False,
     )
-    general.add_argument("--steps", type=int, default=100_000, help="agent steps per method")
-    general.add_argument("--methods", default="prl-dqn,dqn,hdqn", help="comma-separated")
-    general.add_argument("--train-sizes", default="5,6", help="DoorKey sizes, comma-separated")
-    general.add_argument("--train-seeds", default="0-199", help="layout seeds, inclusive")
-    general.add_argument("--test-sizes", default="5,6,8,16")
-    general.add_argument("--test-seeds", default="1000-1099", help="one game per seed")
-    general.add_argument("--seed", type=int, default=0, help="training seed")
-    general.add_argument(
-        "--epsilon", type=float, default=0.05, help="random actions in tests (0: greedy)"
-    )
-    general.add_argument("--out", default="benchmarks/results/generalization.json")
-    general.add_argument("--plot", default="benchmarks/results/generalization.png")
-    general.add_argument("--no-plot", action="store_true")
+    general.add_argument("generalize_args", nargs=argparse.REMAINDER, help="its options")
 
     plan = commands.add_parser("plan", help="print a plan for a PDDL domain and problem")
     plan.add_argument("domain")
@@ -245,7 +237,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     config = source.config
     env = source.make_env(**({"render_mode": "rgb_array"} if args.video else {}))
     model = source.load(env, trust=args.trust)
-    frames: list = [] if args.video else None  # type: ignore[assignment]
+    frames: list[Any] | None = [] if args.video else None
     result = evaluate_games(
         model,
         env,
@@ -262,7 +254,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     print(f"  success rate {result.success_rate:.0%}, mean game length {result.mean_length:.1f}")
     for subgoal, rate in result.subgoal_success.items():
         print(f"  subgoal {subgoal}: {rate:.0%} of {result.subgoal_attempts[subgoal]}")
-    if args.video:
+    if frames is not None:
         codec = write_video(frames, args.video, fps=env.metadata.get("render_fps", 10))
         shown = min(args.video_games, result.n_games)
         print(f"  video: {args.video} ({codec}, the first {shown} game{'s' * (shown != 1)})")
@@ -295,43 +287,29 @@ def _zoo(args: argparse.Namespace) -> int:
     return run_zoo(args.zoo_command, args.zoo_args)
 
 
+def benchmark_script(name: str) -> Path:
+    """``benchmarks/<name>`` of the source checkout this package runs from, else of the
+    current folder: the benchmarks are experiments, not part of the installed package."""
+    for root in (Path(__file__).resolve().parent.parent, Path.cwd()):
+        script = root / "benchmarks" / name
+        if script.is_file():
+            return script
+    raise FileNotFoundError(
+        f"benchmarks/{name} not found: the experiment lives in a source checkout of sb3-prl "
+        "(run `sb3-prl generalize` or `python benchmarks/generalize.py` from there)"
+    )
+
+
 def _generalize(args: argparse.Namespace) -> int:
-    import torch
+    import importlib.util
 
-    from sb3_prl.generalize import (
-        GeneralizeConfig,
-        format_table,
-        parse_seed_range,
-        run_generalization,
-    )
-
-    torch.set_num_threads(1)  # small networks: one thread is faster than contended cores
-
-    def sizes(text: str) -> tuple[int, ...]:
-        return tuple(int(part) for part in text.split(",") if part)
-
-    config = GeneralizeConfig(
-        train_sizes=sizes(args.train_sizes),
-        train_seeds=parse_seed_range(args.train_seeds),
-        test_sizes=sizes(args.test_sizes),
-        test_seeds=parse_seed_range(args.test_seeds),
-        methods=tuple(m for m in args.methods.split(",") if m),
-        steps=args.steps,
-        seed=args.seed,
-        epsilon=args.epsilon,
-        out=args.out,
-        plot=None if args.no_plot else args.plot,
-        command=(
-            f"sb3-prl generalize --steps {args.steps} --methods {args.methods} "
-            f"--train-sizes {args.train_sizes} --train-seeds {args.train_seeds} "
-            f"--test-sizes {args.test_sizes} --test-seeds {args.test_seeds} --seed {args.seed} "
-            f"--epsilon {args.epsilon}"
-        ),
-    )
-    records = run_generalization(config)
-    print(format_table(records))
-    print(f"wrote {config.out}" + (f" and {config.plot}" if config.plot else ""))
-    return 0
+    script = benchmark_script("generalize.py")
+    spec = importlib.util.spec_from_file_location("sb3_prl_generalize_benchmark", script)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return int(module.main(args.generalize_args, prog="sb3-prl generalize"))
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -357,7 +335,12 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = _build_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["generalize"]:  # every option is the script's own (argparse's
+        # REMAINDER would not take a leading --option)
+        args = argparse.Namespace(command="generalize", generalize_args=argv[1:])
+    else:
+        args = _build_parser().parse_args(argv)
     commands = {
         "train": _train,
         "plan": _plan,
@@ -368,13 +351,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     try:
         return commands[args.command](args)
-    except (PlanningError, FileNotFoundError, FileExistsError, ValueError, TypeError) as error:
+    except (PlanningError, ConfigError, FileNotFoundError, FileExistsError) as error:
+        # What the user gave cannot be used: one line, no traceback. Anything else is a bug.
         print(f"sb3-prl {args.command}: error: {error}", file=sys.stderr)
         return 2
     except Exception as error:
-        import gymnasium as gym
-
-        if not isinstance(error, gym.error.Error):
+        gym = sys.modules.get("gymnasium")
+        if gym is None or not isinstance(error, gym.error.Error):
             raise
         hint = " (import the module that registers it: --gym-packages MODULE)"
         print(f"sb3-prl {args.command}: error: {error}{hint}", file=sys.stderr)

@@ -28,14 +28,14 @@ policy by whole games from real resets, with no curriculum (:func:`evaluate_game
 from __future__ import annotations
 
 from collections import defaultdict, deque
-from typing import Any, Literal
+from typing import Any, Literal, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
 
+from sb3_prl.common import contract as keys
+from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
 from sb3_prl.wrapper import PlannerGuidedWrapper, PRLState, find_prl_wrapper
-
-_ENDED = ("achieved", "deviated", "timeout")
 
 
 class SubgoalCurriculum(gym.Wrapper):
@@ -147,24 +147,25 @@ class SubgoalCurriculum(gym.Wrapper):
             if how == "restart":
                 options = {**(options or {}), "reset_game": True}
             obs, info = self.env.reset(seed=seed, options=options)
-            self._remember(str(info["subgoal"]))
+            self._remember(str(info[keys.SUBGOAL]))
         if how in ("reset", "restart"):
             self._game_restores = 0
-            self.main_line.update(info.get("plan", ()))
+            self.main_line.update(info.get(keys.PLAN, ()))
         self._needs_reset = False
         self._last_failed = False
         self.starts[how] += 1
         info["curriculum_start"] = how
         return obs, info
 
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        outcome = info.get("subgoal_outcome")
-        if outcome in _ENDED:
-            self.outcomes[str(info["subgoal"])].append(outcome == "achieved")
-            self._last_failed = outcome != "achieved"
-        if "game_episode" in info:
-            info["game_episode"] = {**info["game_episode"], "restores": self._game_restores}
+        outcome = attempt_outcome(info)
+        if outcome is not None:
+            achieved = outcome is SubgoalOutcome.ACHIEVED
+            self.outcomes[str(info[keys.SUBGOAL])].append(achieved)
+            self._last_failed = not achieved
+        if keys.GAME_EPISODE in info:
+            info[keys.GAME_EPISODE] = {**info[keys.GAME_EPISODE], "restores": self._game_restores}
             self._needs_reset = True
         return obs, reward, terminated, truncated, info
 

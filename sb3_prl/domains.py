@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 
@@ -15,9 +16,8 @@ def domains_root() -> Path:
     checkout = Path(__file__).resolve().parent.parent / "pddl_domains"
     if (checkout / "__init__.py").is_file():
         return checkout
-    from sb3_prl import pddl_domains
-
-    return Path(pddl_domains.__file__).parent
+    installed = importlib.import_module("sb3_prl.pddl_domains")
+    return Path(str(installed.__file__)).parent
 
 
 def bundled_domains() -> list[str]:
@@ -36,3 +36,26 @@ def domain_files(name: str, problem: str = "problem.pddl") -> tuple[Path, Path]:
     if not problem_path.is_file():
         raise FileNotFoundError(f"no problem {problem!r} in bundled domain {name!r} ({folder})")
     return folder / "domain.pddl", problem_path
+
+
+def resolve_pddl(domain: str | Path, problem: str | Path) -> tuple[Path, Path]:
+    """Paths as given, or a bundled domain's files when given its bare name.
+
+    A bare name (no folder, no suffix, no such file) is a bundled domain: ``"keydoor"``
+    means its ``domain.pddl`` as the domain and its ``problem.pddl`` as the problem.
+
+    :raises FileNotFoundError: for a bare name that is no bundled domain.
+    """
+
+    def resolve(value: str | Path, kind: str) -> Path:
+        path = Path(value)
+        if path.exists() or path.suffix or len(path.parts) > 1:
+            return path
+        folder = domains_root() / str(value)
+        if not folder.is_dir():
+            raise FileNotFoundError(
+                f"{kind} {value!r} is neither a file nor a bundled domain ({bundled_domains()})"
+            )
+        return folder / f"{kind}.pddl"
+
+    return resolve(domain, "domain"), resolve(problem, "problem")

@@ -10,11 +10,12 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 from stable_baselines3 import DQN
 
+from sb3_prl.common import contract as keys
+from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
 from sb3_prl.exploration import SubgoalExploration
-
-_ENDED = ("achieved", "deviated", "timeout")
 
 
 class PRLDQN(DQN):
@@ -43,7 +44,7 @@ class PRLDQN(DQN):
         super().__init__(*args, **kwargs)
         if subgoal_exploration is not None:
             space = self.observation_space
-            if not hasattr(space, "spaces") or "desired_goal" not in space.spaces:  # type: ignore[attr-defined]
+            if not isinstance(space, spaces.Dict) or keys.DESIRED_GOAL not in space.spaces:
                 raise ValueError(
                     "subgoal_exploration needs Dict observations with a 'desired_goal' "
                     f"(a PRL-wrapped env), got {space}"
@@ -60,7 +61,7 @@ class PRLDQN(DQN):
             return super().predict(observation, state, episode_start, deterministic)
         assert isinstance(observation, dict)
         action, state = self.policy.predict(observation, state, episode_start, True)
-        goals = np.asarray(observation["desired_goal"])
+        goals = np.asarray(observation[keys.DESIRED_GOAL])
         eps = self.subgoal_exploration.epsilons(goals)
         self.exploration_rate = float(eps.mean())
         explore = np.random.rand(len(eps)) < eps
@@ -74,16 +75,17 @@ class PRLDQN(DQN):
         self, infos: list[dict[str, Any]], dones: np.ndarray | None = None
     ) -> None:
         super()._update_info_buffer(infos, dones)
-        if self.subgoal_exploration is None or self._last_obs is None:
+        if self.subgoal_exploration is None or not isinstance(self._last_obs, dict):
             return
         # _last_obs is still the observation the action was taken in: its desired goal is
         # the subgoal of the attempt that this step may have ended.
-        goals = self._last_obs["desired_goal"]  # type: ignore[index]
+        goals = self._last_obs[keys.DESIRED_GOAL]
         for i, info in enumerate(infos):
-            outcome = info.get("subgoal_outcome")
-            if outcome in _ENDED:
-                name = str(info.get("subgoal", ""))
-                eps = self.subgoal_exploration.record(goals[i], outcome == "achieved", name)
+            outcome = attempt_outcome(info)
+            if outcome is not None:
+                name = str(info.get(keys.SUBGOAL, ""))
+                achieved = outcome is SubgoalOutcome.ACHIEVED
+                eps = self.subgoal_exploration.record(goals[i], achieved, name)
                 self.logger.record(f"subgoal_eps/{name}", eps)
 
     def _on_step(self) -> None:

@@ -14,15 +14,38 @@ success rate), and a skill that keeps failing still anneals by its attempts inst
 exploring for ever, which is what stalled h-DQN's rule on its own.
 
 The same object serves stock DQN on a PRL env (through :class:`sb3_prl.dqn.PRLDQN`) and
-HDQN's controller.
+HDQN's controller. :func:`success_rate_epsilon` is the rule both share, and HDQN's own
+default (h-DQN's: the success rate alone, per subgoal name).
+
+>>> success_rate_epsilon([True, True, False, True], initial_eps=1.0, final_eps=0.05)
+0.25
+>>> success_rate_epsilon([], initial_eps=1.0, final_eps=0.05)
+1.0
 """
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import numpy as np
+
+
+def success_rate_epsilon(
+    outcomes: Collection[bool], initial_eps: float, final_eps: float, cap: float | None = None
+) -> float:
+    """h-DQN's ε of a subgoal: ``1 - success rate`` over ``outcomes``, clipped.
+
+    :param outcomes: the subgoal's recent attempts (True: reached).
+    :param initial_eps: the ceiling, and ε before the first attempt.
+    :param final_eps: the floor.
+    :param cap: a further ceiling (the attempt-annealed ε of :class:`SubgoalExploration`).
+    """
+    if not outcomes:
+        return float(initial_eps if cap is None else min(initial_eps, cap))
+    ceiling = initial_eps if cap is None else min(initial_eps, cap)
+    return float(max(final_eps, min(ceiling, 1.0 - float(np.mean(list(outcomes))))))
 
 
 @dataclass
@@ -81,8 +104,9 @@ class SubgoalExploration:
 
     def _epsilon(self, stats: _Stats) -> float:
         annealed = self.initial_eps * max(0.0, 1.0 - stats.attempts / self.anneal_attempts)
-        success = float(np.mean(stats.recent)) if stats.recent else 0.0
-        return max(self.final_eps, min(annealed, 1.0 - success))
+        if not stats.recent:  # no attempt yet: the annealed ε, at least the floor
+            return max(self.final_eps, annealed)
+        return success_rate_epsilon(stats.recent, 1.0, self.final_eps, cap=annealed)
 
     def record(self, desired_goal: np.ndarray, achieved: bool, name: str | None = None) -> float:
         """Count one finished attempt at a subgoal; returns its new ε."""

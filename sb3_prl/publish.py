@@ -24,15 +24,18 @@ from __future__ import annotations
 import json
 import shutil
 import tempfile
+from contextlib import ExitStack
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import yaml
 from huggingface_hub import EvalResult, ModelCard, ModelCardData
 from tqdm.auto import tqdm
 
+from sb3_prl.common.errors import ConfigError
 from sb3_prl.evaluation import GameEvaluation, evaluate_games
 from sb3_prl.sources import ModelSource, open_model_source
 from sb3_prl.training import DEFAULT_EVAL_GAMES
@@ -99,11 +102,13 @@ def build_model_repo(
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".publish-", dir=target.parent))
     try:
-        with tqdm(total=5, desc="publish", unit="part") as progress:
-            env = source.make_env()
+        with ExitStack() as envs, tqdm(total=5, desc="publish", unit="part") as progress:
+            env = envs.enter_context(source.make_env())  # every env made here is closed
             prl = find_prl_wrapper(env)
             if prl is None:
-                raise TypeError(f"{config.env_id} has no PlannerGuidedWrapper: nothing to publish")
+                raise ConfigError(
+                    f"{config.env_id} has no PlannerGuidedWrapper: nothing to publish"
+                )
             model = source.load(env, trust=trust)
             task = prl.task
             shutil.copy2(source.model_zip, staging / "model.zip")
@@ -113,10 +118,11 @@ def build_model_repo(
             (staging / "env_kwargs.yml").write_text(yaml.safe_dump(config.env_kwargs))
             progress.update(1)
 
-            own = (source.results or {}).get("evaluation")
+            results_of_run = source.results or {}
+            own = results_of_run.get("evaluation")
             if n_games is None and own is not None:
                 evaluation = GameEvaluation(**own)
-                seed = int(source.results.get("evaluation_seed", 10_000 + config.seed))  # type: ignore[union-attr]
+                seed = int(results_of_run.get("evaluation_seed", 10_000 + config.seed))
                 how = (
                     f"the run's own, at the end of training: {evaluation.n_games} greedy games, "
                     f"seeds {seed} to {seed + evaluation.n_games - 1}"
@@ -126,7 +132,7 @@ def build_model_repo(
                 games = DEFAULT_EVAL_GAMES if n_games is None else n_games
                 evaluation = evaluate_games(
                     model,
-                    source.make_env(),
+                    envs.enter_context(source.make_env()),
                     games,
                     seed=seed,
                     group=config.subgoal_group,
@@ -144,8 +150,8 @@ def build_model_repo(
             progress.update(1)
 
             if video:
-                frames: list = []
-                video_env = source.make_env(render_mode="rgb_array")
+                frames: list[np.ndarray] = []
+                video_env = envs.enter_context(source.make_env(render_mode="rgb_array"))
                 evaluate_games(model, video_env, video_games, seed=0, frames=frames)
                 write_video(
                     frames, staging / "replay.mp4", fps=video_env.metadata.get("render_fps", 10)

@@ -31,8 +31,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from sb3_prl.common.errors import ConfigError
 
-class UntrustedModelError(ValueError):
+
+class UntrustedModelError(ConfigError):
     """A model or config from elsewhere asked for something that could run code: refused."""
 
 
@@ -106,14 +108,14 @@ class ImportPolicy:
         """``"pkg.mod.Name"`` or ``"pkg.mod:Name"``, imported if the policy allows it."""
         module, _, name = dotted.partition(":") if ":" in dotted else dotted.rpartition(".")
         if not module or not name:
-            raise ValueError(f"{self.source}: {what} {dotted!r} is not 'module.Name'")
+            raise ConfigError(f"{self.source}: {what} {dotted!r} is not 'module.Name'")
         self.check(module, what)
         try:
             found: Any = importlib.import_module(module)
             for part in name.split("."):
                 found = getattr(found, part)
         except (ImportError, AttributeError) as error:
-            raise ValueError(
+            raise ConfigError(
                 f"{self.source}: {what} {dotted!r} cannot be imported: {error}"
             ) from error
         return found
@@ -153,17 +155,17 @@ def pickled_globals(data: bytes) -> set[tuple[str, str]]:
             found.add((module, attr))
             pushed.append(None)
         elif name == "STACK_GLOBAL":
-            module, attr = pushed[-2:] if len(pushed) >= 2 else (None, None)
-            if not isinstance(module, str) or not isinstance(attr, str):
+            pair = pushed[-2:] if len(pushed) >= 2 else [None, None]
+            if not all(isinstance(part, str) for part in pair):
                 raise ValueError("a STACK_GLOBAL whose module and name are not plain strings")
-            found.add((module, attr))
+            found.add((str(pair[0]), str(pair[1])))
             pushed.append(None)
         elif name == "MEMOIZE":
             memo[len(memo)] = pushed[-1] if pushed else None
         elif name in ("PUT", "BINPUT", "LONG_BINPUT"):
-            memo[int(arg)] = pushed[-1] if pushed else None
+            memo[int(str(arg))] = pushed[-1] if pushed else None
         elif name in ("GET", "BINGET", "LONG_BINGET"):
-            pushed.append(memo.get(int(arg)))
+            pushed.append(memo.get(int(str(arg))))
         elif opcode.stack_after:
             pushed.append(arg if isinstance(arg, str) else None)
         del pushed[:-4]

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol, cast, runtime_checkable
 
 import gymnasium as gym
 
@@ -101,7 +101,10 @@ def supports_snapshots(env: gym.Env) -> bool:
 def save_env_state(env: gym.Env) -> EnvState:
     """Snapshot ``env`` (see the module docstring for what is saved and what is not)."""
     depth, core = _core(env)
-    state = core.get_state() if _own_snapshot(core) else core.unwrapped.ale.cloneState()  # type: ignore[attr-defined]
+    if _own_snapshot(core):
+        state = cast(Snapshottable, core).get_state()
+    else:
+        state = core.unwrapped.get_wrapper_attr("ale").cloneState()
     fields = _wrapper_fields()
     saved = []
     for index, layer in enumerate(_layers(env)[:depth]):
@@ -115,9 +118,9 @@ def restore_env_state(env: gym.Env, state: EnvState) -> None:
     """Put ``env`` back into a state saved by :func:`save_env_state` on the same env."""
     _, core = _core(env)
     if _own_snapshot(core):
-        core.set_state(state.core)  # type: ignore[attr-defined]
+        cast(Snapshottable, core).set_state(state.core)
     else:
-        core.unwrapped.ale.restoreState(state.core)  # type: ignore[attr-defined]
+        core.unwrapped.get_wrapper_attr("ale").restoreState(state.core)
     layers = _layers(env)
     for index, values in state.wrappers:
         for name, value in values.items():

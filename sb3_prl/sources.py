@@ -23,6 +23,7 @@ from typing import Any
 import gymnasium as gym
 from stable_baselines3.common.base_class import BaseAlgorithm
 
+from sb3_prl.common.errors import ConfigError
 from sb3_prl.safe_load import ImportPolicy
 from sb3_prl.training import (
     DEFAULT_STEPS,
@@ -96,7 +97,7 @@ def _zoo_folder(folder: Path, model_zip: Path | None, imports: ImportPolicy) -> 
     meta, kwargs = split_entry(run.hyperparams)
     unsupported = sorted(set(meta) & set(VEC_ONLY_KEYS))
     if unsupported:
-        raise ValueError(
+        raise ConfigError(
             f"{folder}: the run uses rl-zoo's {unsupported}, which sb3-prl evaluate cannot "
             "rebuild on one env: use python -m rl_zoo3.enjoy"
         )
@@ -150,7 +151,7 @@ def open_model_source(
         source = _zoo_folder(folder, model_zip, imports)
     elif model_zip is not None:
         if env_id is None:
-            raise ValueError(
+            raise ConfigError(
                 f"{path} is a bare model zip: pass --env ID (and --env-kwargs JSON) to say "
                 "which env it plays (it has no config.yml or rl-zoo args.yml beside it)"
             )

@@ -33,8 +33,11 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 from stable_baselines3.common.monitor import Monitor, ResultsWriter, load_results
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+from sb3_prl.common.errors import ConfigError
 from sb3_prl.evaluation import GameEvaluation, evaluate_games
+from sb3_prl.planning import PlanningError
 from sb3_prl.safe_load import (
     ImportPolicy,
     UntrustedModelError,
@@ -121,7 +124,7 @@ def apply_zoo_defaults(config: TrainConfig) -> str | None:
     meta, kwargs = split_entry(entry)
     unsupported = sorted(set(meta) & set(VEC_ONLY_KEYS))
     if unsupported:
-        raise ValueError(f"{path}: {config.env_id} uses {unsupported}; use rl-zoo for those")
+        raise ConfigError(f"{path}: {config.env_id} uses {unsupported}; use rl-zoo for those")
     if config.hyperparams is None:
         config.hyperparams = kwargs
     config.policy = config.policy or meta.get("policy")
@@ -157,20 +160,21 @@ def import_gym_packages(names: list[str], imports: ImportPolicy = TRUSTED) -> No
         try:
             importlib.import_module(name)
         except ImportError as error:
-            raise ValueError(f"gym package {name!r} cannot be imported: {error}") from error
+            raise ConfigError(f"gym package {name!r} cannot be imported: {error}") from error
 
 
 def _accepts_monitor_file(env_id: str) -> bool:
     """Whether the registered factory takes ``monitor_file=`` (sb3_prl's do; a user's
     plain factory need not)."""
     try:
-        creator = gym.spec(env_id).entry_point
-        if isinstance(creator, str):
-            module = creator.partition(":")[0]
-            creator = gym.envs.registration.load_env_creator(creator)
+        entry_point = gym.spec(env_id).entry_point
+        if isinstance(entry_point, str):
+            module = entry_point.partition(":")[0]
+            creator: Any = gym.envs.registration.load_env_creator(entry_point)
         else:
-            module = getattr(creator, "__module__", "")
-        parameters = inspect.signature(creator).parameters  # type: ignore[arg-type]
+            module = getattr(entry_point, "__module__", "")
+            creator = entry_point
+        parameters = inspect.signature(creator).parameters
     except (gym.error.Error, ValueError, TypeError, ImportError, AttributeError):
         return False
     if "monitor_file" in parameters:
@@ -239,7 +243,7 @@ def make_env(
         pddl = (str(pddl_folder / "domain.pddl"), str(pddl_folder / "problem.pddl"))
     if config.env_wrapper:
         # rl-zoo's order: the base env, its Monitor (games), then the wrappers.
-        env: gym.Env = Monitor(gym.make(config.env_id, **kwargs), monitor_file)
+        env: gym.Env = Monitor(_make(config.env_id, kwargs), monitor_file)
         env = apply_env_wrappers(env, config.env_wrapper, imports, pddl)
     else:
         if pddl is not None:
@@ -247,7 +251,7 @@ def make_env(
         takes_monitor = monitor_file is not None and _accepts_monitor_file(config.env_id)
         if takes_monitor:
             kwargs["monitor_file"] = monitor_file
-        env = gym.make(config.env_id, **kwargs)
+        env = _make(config.env_id, kwargs)
         if monitor_file is not None and not takes_monitor:
             env = _attach_monitor(env, monitor_file)
     if find_prl_wrapper(env) is not None and _find_wrapper(env, GameStatistics) is None:
@@ -255,8 +259,18 @@ def make_env(
     return env
 
 
+def _make(env_id: str, kwargs: dict[str, Any]) -> gym.Env:
+    """``gym.make``, an env factory's refusal of the kwargs turned into a ConfigError."""
+    try:
+        return gym.make(env_id, **kwargs)
+    except (TypeError, ValueError) as error:
+        if isinstance(error, ConfigError | PlanningError):
+            raise
+        raise ConfigError(f"{env_id} refuses env_kwargs {sorted(kwargs)}: {error}") from error
+
+
 # --------------------------------------------------------------------------- models
-class ModelLoadError(ValueError):
+class ModelLoadError(ConfigError):
     """A model zip that cannot be read: truncated, corrupt or not an SB3 model."""
 
 
@@ -270,7 +284,7 @@ def algo_class(name: str) -> type[BaseAlgorithm]:
 
         ALGOS["prl_dqn"] = ZooPRLDQN
     if name not in ALGOS:
-        raise ValueError(
+        raise ConfigError(
             f"unknown algo {name!r}; choose from {sorted({*ALGOS, 'hdqn', 'prl_dqn'})}"
         )
     return ALGOS[name]
@@ -290,17 +304,26 @@ def build_model(
     algo = algo_class(config.algo)
     policy = resolve_policy(config.policy or default_policy(env.observation_space), algo, imports)
     kwargs = {**algo_kwargs(config.hyperparams or {}, imports), **overrides}
-    return algo(policy, env, **kwargs)
+    try:
+        return algo(policy, env, **kwargs)
+    except (TypeError, ValueError) as error:  # the config's hyperparameters, refused
+        if isinstance(error, ConfigError):
+            raise
+        raise ConfigError(
+            f"{config.algo} with policy {policy!r} on {config.env_id} refuses the "
+            f"hyperparameters {sorted(kwargs)}: {error}"
+        ) from error
 
 
+# What SB3's load raises on a zip that :func:`serialized_entries` could read but that is
+# still no model of this algorithm: a damaged member (zip, deflate, pickle, torch's
+# RuntimeError), or spaces and parameters that do not fit (ValueError).
 _LOAD_ERRORS = (
     zipfile.BadZipFile,
     zlib.error,
     EOFError,
-    KeyError,
     ValueError,
     RuntimeError,
-    AssertionError,
     OSError,
     pickle.UnpicklingError,
 )
@@ -366,13 +389,15 @@ def load_model(
     cls = algo_class(algo)
     imports = imports or ImportPolicy(source=str(path))
     custom = None
+    try:  # reads the zip's JSON only: nothing is unpickled here
+        entries = serialized_entries(path)
+    except ValueError as error:
+        raise ModelLoadError(
+            f"{path}: not a readable {algo} model zip (truncated or corrupt?): {error}"
+        ) from error
+    if "policy_class" not in entries:
+        raise ModelLoadError(f"{path}: not a readable {algo} model zip: it names no policy_class")
     if not trust:
-        try:
-            entries = serialized_entries(path)
-        except ValueError as error:
-            raise ModelLoadError(
-                f"{path}: not a readable {algo} model zip (truncated or corrupt?): {error}"
-            ) from error
         inspect_entries(path, entries)
         if entries:
             if env is None and config is None:
@@ -415,8 +440,10 @@ def _load_checkpoint(run_dir: Path, config: TrainConfig, env: gym.Env) -> BaseAl
     for step, model_zip, buffer in checkpoints(run_dir):
         try:
             model = load_model(model_zip, config.algo, env=env, trust=True)
+            assert isinstance(model, OffPolicyAlgorithm)  # every algo of ALGOS is
             model.load_replay_buffer(buffer)
         except (ModelLoadError, EOFError, pickle.UnpicklingError, ValueError) as error:
+            # A cut replay buffer (a plain pickle) is an EOFError or an UnpicklingError.
             warnings.warn(f"skipping unreadable checkpoint at step {step}: {error}", stacklevel=2)
             continue
         print(f"resuming {run_dir} from step {model.num_timesteps} ({model_zip.name})")
@@ -432,12 +459,12 @@ def load_config(run_dir: str | Path) -> TrainConfig:
     try:
         values = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
-        raise ValueError(f"{path}: not valid YAML: {error}") from error
+        raise ConfigError(f"{path}: not valid YAML: {error}") from error
     if not isinstance(values, dict):
-        raise ValueError(f"{path}: expected a mapping of TrainConfig fields")
+        raise ConfigError(f"{path}: expected a mapping of TrainConfig fields")
     unknown = sorted(set(values) - {f.name for f in fields(TrainConfig)})
     if unknown:
-        raise ValueError(f"{path}: unknown keys {unknown}: not a config.yml of sb3-prl train")
+        raise ConfigError(f"{path}: unknown keys {unknown}: not a config.yml of sb3-prl train")
     return TrainConfig(**values)
 
 

@@ -19,6 +19,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from sb3_prl.common.errors import ConfigError
+
 # (fourcc, name) in order of preference, per container.
 CODECS = {
     ".mp4": (("avc1", "H.264"), ("vp09", "VP9"), ("mp4v", "MPEG-4 Part 2")),
@@ -47,10 +49,10 @@ def _quiet_stderr() -> Iterator[None]:
 def _open_writer(path: Path, fps: float, size: tuple[int, int]) -> tuple[cv2.VideoWriter, str]:
     suffix = path.suffix.lower()
     if suffix not in CODECS:
-        raise ValueError(f"{path}: write a .mp4 or a .webm video, not {suffix or 'no suffix'}")
+        raise ConfigError(f"{path}: write a .mp4 or a .webm video, not {suffix or 'no suffix'}")
     with _quiet_stderr():
         for fourcc, name in CODECS[suffix]:
-            writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, size)
+            writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*fourcc), fps, size)
             if writer.isOpened():
                 return writer, name
             writer.release()

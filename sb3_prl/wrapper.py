@@ -17,27 +17,43 @@ where it is with a fresh plan, as SB3's ``EpisodicLifeEnv`` does after a lost li
 
 Game episodes stay measurable: wrap the *base* env in SB3's ``Monitor`` (inside this
 wrapper), and SB3 logs game returns and lengths; the info of a game's last step also
-carries ``game_episode = {"r", "l", "is_success", "truncated", "plan_length",
-"replans"}``: ``truncated`` when the base env's time limit ended it, the plan's length
-at the game's start and the replans (plans made after the first) in it.
+carries ``game_episode``, a :class:`~sb3_prl.common.contract.GameEpisode`
+(``r``, ``l``, ``is_success``, ``truncated``, ``plan_length``, ``replans``).
+
+This module is the gym API; the pieces it composes live in their own modules:
+:mod:`sb3_prl.goals` (subgoals, goal encoding, rewards), :mod:`sb3_prl.layouts` (one
+grounded task per layout), :mod:`sb3_prl.domains` (bundled domains),
+:mod:`sb3_prl.common.imports` (``"module:name"`` strings) and
+:mod:`sb3_prl.common.contract` (the info keys).
 """
 
 from __future__ import annotations
 
 import copy
-import importlib
 import warnings
-from collections import OrderedDict
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sb3_prl.domains import bundled_domains, domains_root
+from sb3_prl.common import contract as keys
+from sb3_prl.common.contract import GameEpisode, SubgoalOutcome
+from sb3_prl.common.imports import resolve_callable
+from sb3_prl.domains import resolve_pddl
+from sb3_prl.goals import (
+    GoalEncoding,
+    Subgoal,
+    SubgoalFn,
+    as_subgoal,
+    default_subgoal,
+    goal_reached,
+    info_flag,
+)
+from sb3_prl.layouts import LayoutTasks
 from sb3_prl.planning import (
     GroundAction,
     GroundedTask,
@@ -51,25 +67,24 @@ from sb3_prl.planning import (
 )
 from sb3_prl.snapshots import EnvState, Snapshottable, restore_env_state, save_env_state
 
+# Moved to their own modules; still importable from here.
+__all__ = [
+    "AtomsFn",
+    "PRLState",
+    "PlannerGuidedWrapper",
+    "ProblemFn",
+    "RewardMode",
+    "Subgoal",
+    "SubgoalFn",
+    "default_subgoal",
+    "find_prl_wrapper",
+    "resolve_callable",
+    "resolve_pddl",
+]
+
 AtomsFn = Callable[[gym.Env, Any, dict[str, Any]], Iterable[str]]
 ProblemFn = Callable[[gym.Env], "str | Path"]
 RewardMode = Literal["intrinsic", "extrinsic", "both"]
-
-
-@dataclass(frozen=True)
-class Subgoal:
-    """What the controller must reach: facts that must hold and facts that must not."""
-
-    positive: frozenset[str]
-    negative: frozenset[str] = frozenset()
-    action: GroundAction | None = None
-
-    def reached(self, state: State) -> bool:
-        return self.positive <= state and self.negative.isdisjoint(state)
-
-    @property
-    def name(self) -> str:
-        return self.action.name if self.action is not None else "(goal)"
 
 
 @dataclass(frozen=True)
@@ -90,14 +105,6 @@ class PRLState:
     subgoal: Subgoal
     plan_names: tuple[str, ...]
     subgoal_steps: int
-
-
-SubgoalFn = Callable[[GroundAction, State], "Subgoal | tuple[Iterable[str], Iterable[str]]"]
-
-
-def default_subgoal(action: GroundAction, state: State) -> Subgoal:
-    """U(a): the action's add effects hold and its delete effects do not."""
-    return Subgoal(action.add_effects, action.del_effects - action.add_effects, action)
 
 
 class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -233,14 +240,14 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.planner = make_planner(planner, **(planner_kwargs or {}))
         self.tracker = PlanTracker(self.task, self.planner, cache_size=cache_size)
         # The goal encoding is the task of ``problem``'s, for good: layouts change tasks.
-        self._facts = self.task.facts
-        self._fact_index = self.task.fact_index
+        self.encoding = GoalEncoding(self.task.facts)
         self.domain_file, self.problem_file = domain, problem
         self.problem_fn = None if problem_fn is None else resolve_callable(problem_fn, "problem_fn")
         self.cache_size = cache_size
         self.task_cache_size = max(1, int(task_cache_size))
-        self._tasks: OrderedDict[str, tuple[GroundedTask, PlanTracker]] = OrderedDict()
-        self.groundings = 0  # layout tasks grounded (cache misses of _load_layout)
+        self.layouts = LayoutTasks(
+            domain, self.encoding.facts, problem, self.planner, cache_size, self.task_cache_size
+        )
         self.atoms_fn = atoms
         self.subgoal_fn = subgoal_fn or default_subgoal
         self.reward_mode = reward_mode
@@ -260,16 +267,15 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.end_game_on_goal = end_game_on_goal
         self.on_unsolvable = on_unsolvable
 
-        n = len(self._facts)
+        n = len(self.encoding)
         goal_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         self.observation_space = spaces.Dict(
             {
-                "observation": env.observation_space,
-                "achieved_goal": goal_space,
-                "desired_goal": goal_space,
+                keys.OBSERVATION: env.observation_space,
+                keys.ACHIEVED_GOAL: goal_space,
+                keys.DESIRED_GOAL: goal_space,
             }
         )
-        self._encoded: dict[State, np.ndarray] = {}
         self._game_over = True
         self._warned_unsolvable = False
         self._obs: Any = None
@@ -290,26 +296,20 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     @property
     def facts(self) -> tuple[str, ...]:
         """The grounded fluent facts, in the order of the goal vectors' slots."""
-        return self._facts
+        return self.encoding.facts
+
+    @property
+    def groundings(self) -> int:
+        """Layout tasks grounded so far (the misses of the layout cache, see ``problem_fn``)."""
+        return self.layouts.groundings
 
     def encode_state(self, state: Iterable[str]) -> np.ndarray:
         """The achieved-goal vector of a symbolic state (1 where a fact holds)."""
-        state = frozenset(state)
-        vector = self._encoded.get(state)
-        if vector is None:
-            vector = np.zeros(len(self._facts), dtype=np.float32)
-            vector[[self._fact_index[f] for f in state]] = 1.0
-            if len(self._encoded) < 65536:  # bounded: states repeat, memory must not grow
-                self._encoded[state] = vector
-        return vector.copy()
+        return self.encoding.encode_state(state)
 
     def encode_subgoal(self, subgoal: Subgoal) -> np.ndarray:
         """The desired-goal vector of a subgoal (1 must hold, -1 must not, 0 free)."""
-        vector = np.zeros(len(self._facts), dtype=np.float32)
-        index = self._fact_index
-        vector[[index[f] for f in subgoal.positive]] = 1.0
-        vector[[index[f] for f in subgoal.negative]] = -1.0
-        return vector
+        return self.encoding.encode_subgoal(subgoal)
 
     def symbolic_state(self, obs: Any, info: dict[str, Any]) -> State:
         """W(s): the fluent facts that hold, from the user's ``atoms()``."""
@@ -320,36 +320,29 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> np.ndarray:
         """The intrinsic reward, vectorised over a batch (shape ``(batch,)``) for HER."""
-        success = self._goal_reached(achieved_goal, desired_goal)
+        success = goal_reached(achieved_goal, desired_goal)
         reward = np.where(success, self.intrinsic_weight, 0.0) - self.step_penalty
         if self.deviation_penalty:
-            reward = reward - self.deviation_penalty * (_info_flag(info, "deviation") & ~success)
+            deviated = info_flag(info, keys.DEVIATION) & ~success
+            reward = reward - self.deviation_penalty * deviated
         return reward.astype(np.float32)
 
     def compute_terminated(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> np.ndarray:
         """A controller episode terminates when its subgoal is reached or has failed."""
-        ended = self._goal_reached(achieved_goal, desired_goal) | _info_flag(info, "deviation")
+        ended = goal_reached(achieved_goal, desired_goal) | info_flag(info, keys.DEVIATION)
         if self.timeout_terminates:
-            ended = ended | _info_flag(info, "subgoal_timeout")
+            ended = ended | info_flag(info, keys.SUBGOAL_TIMEOUT)
         return ended
 
     def compute_truncated(
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any
     ) -> np.ndarray:
         """A controller episode is truncated when it runs out of steps."""
-        return _info_flag(info, "subgoal_timeout") & ~self.compute_terminated(
+        return info_flag(info, keys.SUBGOAL_TIMEOUT) & ~self.compute_terminated(
             achieved_goal, desired_goal, info
         )
-
-    @staticmethod
-    def _goal_reached(achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
-        achieved = np.asarray(achieved_goal) > 0.5
-        desired = np.asarray(desired_goal)
-        missing = (desired > 0.5) & ~achieved
-        forbidden = (desired < -0.5) & achieved
-        return ~np.any(missing | forbidden, axis=-1)
 
     # ------------------------------------------------------------------ gym API
     def reset(
@@ -359,7 +352,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self._game_over or seed is not None or (options or {}).get("reset_game", False):
             self._obs, info = self.env.reset(seed=seed, options=options)
             if self.problem_fn is not None:
-                self._load_layout(self.problem_fn(self.env))
+                self.task, self.tracker = self.layouts.load(self.problem_fn(self.env))
             self._info = dict(info)
             self._game_over = False
             self._game_return, self._game_length = 0.0, 0
@@ -387,8 +380,8 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         achieved = self._subgoal.reached(state)
         deviated = not achieved and state != self._start_state
         timeout = self._subgoal_steps >= self.max_subgoal_steps
-        goal_reached = self.task.goal_reached(state)
-        game_over = terminated or truncated or (goal_reached and self.end_game_on_goal)
+        goal_holds = self.task.goal_reached(state)
+        game_over = terminated or truncated or (goal_holds and self.end_game_on_goal)
         self.subgoals_reached += achieved
 
         reward = (
@@ -397,19 +390,19 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             - (self.deviation_penalty if deviated else 0.0)
             + self.extrinsic_weight * float(extrinsic)
         )
-        outcome = (
-            "achieved" if achieved else "deviated" if deviated else "timeout" if timeout else None
-        )
+        outcome = _outcome(achieved, deviated, timeout, game_over)
         info = self._info
         info.update(
-            extrinsic_reward=float(extrinsic),
-            subgoal=self._subgoal.name,
-            subgoal_achieved=achieved,
-            deviation=deviated,
-            subgoal_timeout=timeout and not (achieved or deviated),
-            subgoal_outcome=outcome if outcome else ("game_over" if game_over else None),
-            subgoal_steps=self._subgoal_steps,
-            is_success=goal_reached,
+            {
+                keys.EXTRINSIC_REWARD: float(extrinsic),
+                keys.SUBGOAL: self._subgoal.name,
+                keys.SUBGOAL_ACHIEVED: achieved,
+                keys.DEVIATION: deviated,
+                keys.SUBGOAL_TIMEOUT: timeout and not (achieved or deviated),
+                keys.SUBGOAL_OUTCOME: None if outcome is None else outcome.value,
+                keys.SUBGOAL_STEPS: self._subgoal_steps,
+                keys.IS_SUCCESS: goal_holds,
+            }
         )
         achieved_goal = self.encode_state(state)
         desired_goal = self._desired.copy()
@@ -417,14 +410,15 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self._report_hindsight(info, achieved_goal, float(extrinsic))
         if game_over:
             self._game_over = True
-            info["game_episode"] = {
+            game: GameEpisode = {
                 "r": self._game_return,
                 "l": self._game_length,
-                "is_success": goal_reached,
+                "is_success": goal_holds,
                 "truncated": bool(truncated and not terminated),
                 "plan_length": self._game_plan_length,
                 "replans": self.tracker.replans - self._game_replans_start,
             }
+            info[keys.GAME_EPISODE] = game
         if self.end_on_subgoal:
             episode_terminated = (
                 terminated
@@ -435,16 +429,16 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             )
             episode_truncated = not episode_terminated and (truncated or timeout)
         else:
-            episode_terminated = terminated or (goal_reached and self.end_game_on_goal)
+            episode_terminated = terminated or (goal_holds and self.end_game_on_goal)
             episode_truncated = not episode_terminated and truncated
             if (achieved or deviated or timeout) and not game_over:
                 self._begin_subgoal()  # the next observation carries the next subgoal
                 desired_goal = self._desired.copy()
         info.update(self._plan_info())
         observation = {
-            "observation": obs,
-            "achieved_goal": achieved_goal,
-            "desired_goal": desired_goal,
+            keys.OBSERVATION: obs,
+            keys.ACHIEVED_GOAL: achieved_goal,
+            keys.DESIRED_GOAL: desired_goal,
         }
         return observation, reward, episode_terminated, episode_truncated, info
 
@@ -453,15 +447,20 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
         For a learned meta-controller (h-DQN): call it right after ``reset()``, before
         the first step; it returns the observation with the new desired goal. A ground
-        action (or its name) goes through U, as the planner's actions do.
+        action (or its name, in any case and spacing) goes through U, as the planner's
+        actions do.
+
+        :raises ValueError: for a name that is no ground action of the task, or a subgoal
+            with facts the goal encoding lacks.
+        :raises RuntimeError: once the controller episode has taken a step.
         """
         if self._subgoal_steps:
             raise RuntimeError("set_subgoal() must come right after reset(), before any step")
         if isinstance(subgoal, str):
-            name = subgoal if subgoal.startswith("(") else f"({subgoal})"
-            if name not in self.task.action_by_name:
+            action = self.task.find_action(subgoal)
+            if action is None:
                 raise ValueError(f"no ground action {subgoal!r} in {self.task.domain_file}")
-            subgoal = self.task.action_by_name[name]
+            subgoal = action
         if isinstance(subgoal, GroundAction):
             subgoal = self._apply_subgoal_fn(subgoal)
         self._set(subgoal)
@@ -523,7 +522,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         """Put back a snapshot of :meth:`get_state` (see :meth:`restore`)."""
         restore_env_state(self.env, snapshot.env)
         if snapshot.atoms is not None:
-            self.atoms_fn.set_state(snapshot.atoms)  # type: ignore[attr-defined]
+            cast(Snapshottable, self.atoms_fn).set_state(snapshot.atoms)
         self.task, self.tracker = snapshot.task, snapshot.tracker
         self.tracker.plan = snapshot.plan
         self.tracker.index = snapshot.plan_index
@@ -544,18 +543,12 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     # ------------------------------------------------------------------ internals
     def _apply_subgoal_fn(self, action: GroundAction, state: State | None = None) -> Subgoal:
-        made = self.subgoal_fn(action, self._state if state is None else state)
-        if not isinstance(made, Subgoal):
-            positive, negative = made
-            made = Subgoal(frozenset(positive), frozenset(negative), action)
-        return made
+        return as_subgoal(self.subgoal_fn(action, self._state if state is None else state), action)
 
     def _set(self, subgoal: Subgoal) -> None:
-        unknown = (subgoal.positive | subgoal.negative) - self._fact_index.keys()
+        unknown = self.encoding.unknown_facts(subgoal)
         if unknown:
-            raise ValueError(
-                f"subgoal of {subgoal.name} names facts the task lacks: {sorted(unknown)}"
-            )
+            raise ValueError(f"subgoal of {subgoal.name} names facts the task lacks: {unknown}")
         self._subgoal = subgoal
         self._desired = self.encode_subgoal(subgoal)
         self._start_state = self._state
@@ -565,44 +558,19 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self, info: dict[str, Any], achieved_goal: np.ndarray, extrinsic: float
     ) -> None:
         """Put the deviation's hindsight goals, and its reward under each, into ``info``."""
-        known = self._fact_index.keys()
         goals = {  # keyed by the vector: two actions with one subgoal give one goal
             vector.tobytes(): vector
             for vector in (
                 self.encode_subgoal(subgoal)
                 for subgoal in self.hindsight_subgoals()
-                if (subgoal.positive | subgoal.negative) <= known
+                if not self.encoding.unknown_facts(subgoal)
             )
         }
         if goals:
             stacked = np.stack(list(goals.values()))
             rewards = self.compute_reward(achieved_goal[None], stacked, info)
-            info["hindsight_goals"] = stacked
-            info["hindsight_rewards"] = rewards + self.extrinsic_weight * extrinsic
-
-    def _load_layout(self, problem: str | Path) -> None:
-        """Plan on the task of this layout's problem, grounding it only if it is new."""
-        text_given = isinstance(problem, str) and "(" in problem
-        text = problem if text_given else Path(problem).read_text(encoding="utf-8")
-        entry = self._tasks.get(text)
-        if entry is not None:
-            self._tasks.move_to_end(text)
-        else:
-            name = Path("problem_fn.pddl") if text_given else Path(problem)
-            task = GroundedTask(self.domain_file, name, problem_text=text)
-            missing = set(task.facts) - self._fact_index.keys()
-            if missing:
-                raise ValueError(
-                    f"the layout's task has facts the goal encoding (the facts of "
-                    f"{self.problem_file}) lacks: {sorted(missing)[:5]}; declare them "
-                    "in the problem given as `problem`"
-                )
-            entry = (task, PlanTracker(task, self.planner, cache_size=self.cache_size))
-            self._tasks[text] = entry
-            self.groundings += 1
-            while len(self._tasks) > self.task_cache_size:
-                self._tasks.popitem(last=False)
-        self.task, self.tracker = entry
+            info[keys.HINDSIGHT_GOALS] = stacked
+            info[keys.HINDSIGHT_REWARDS] = rewards + self.extrinsic_weight * extrinsic
 
     def _begin_subgoal(self) -> None:
         """Bring the plan in line with the state and fix the subgoal for this episode."""
@@ -632,25 +600,41 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def _plan_info(self) -> dict[str, Any]:
         return {
-            "subgoal": self._subgoal.name,
-            "plan": self._plan_names,
-            "plan_status": self.tracker.status.value,
+            keys.SUBGOAL: self._subgoal.name,
+            keys.PLAN: self._plan_names,
+            keys.PLAN_STATUS: self.tracker.status.value,
         }
 
     def _observation(self) -> dict[str, Any]:
         return {
-            "observation": self._obs,
-            "achieved_goal": self.encode_state(self._state),
-            "desired_goal": self._desired.copy(),
+            keys.OBSERVATION: self._obs,
+            keys.ACHIEVED_GOAL: self.encode_state(self._state),
+            keys.DESIRED_GOAL: self._desired.copy(),
         }
 
     @property
     def subgoal(self) -> Subgoal:
+        """The subgoal of the controller episode in progress."""
         return self._subgoal
 
     @property
     def state(self) -> State:
+        """W(s) of the latest observation."""
         return self._state
+
+
+def _outcome(
+    achieved: bool, deviated: bool, timeout: bool, game_over: bool
+) -> SubgoalOutcome | None:
+    """What this step did to the attempt: the first of achieved, deviated, timeout, else
+    game over if the game ended, else nothing."""
+    if achieved:
+        return SubgoalOutcome.ACHIEVED
+    if deviated:
+        return SubgoalOutcome.DEVIATED
+    if timeout:
+        return SubgoalOutcome.TIMEOUT
+    return SubgoalOutcome.GAME_OVER if game_over else None
 
 
 def find_prl_wrapper(env: gym.Env) -> PlannerGuidedWrapper | None:
@@ -660,43 +644,3 @@ def find_prl_wrapper(env: gym.Env) -> PlannerGuidedWrapper | None:
             return env
         env = env.env
     return None
-
-
-def resolve_pddl(domain: str | Path, problem: str | Path) -> tuple[Path, Path]:
-    """Paths as given, or a bundled domain's files when given its bare name."""
-
-    def resolve(value: str | Path, kind: str) -> Path:
-        path = Path(value)
-        if path.exists() or path.suffix or len(path.parts) > 1:
-            return path
-        folder = domains_root() / str(value)
-        if not folder.is_dir():
-            raise FileNotFoundError(
-                f"{kind} {value!r} is neither a file nor a bundled domain ({bundled_domains()})"
-            )
-        return folder / f"{kind}.pddl"
-
-    return resolve(domain, "domain"), resolve(problem, "problem")
-
-
-def resolve_callable(value: Any, what: str) -> Callable[..., Any]:
-    """A callable as given, or imported from a ``"module:name"`` string (YAML configs)."""
-    if callable(value):
-        return value
-    if not isinstance(value, str) or ":" not in value:
-        raise TypeError(f"{what} must be a callable or a 'module:name' string, got {value!r}")
-    module_name, _, name = value.partition(":")
-    try:
-        found = getattr(importlib.import_module(module_name), name)
-    except (ImportError, AttributeError) as error:
-        raise ValueError(f"{what}={value!r} cannot be imported: {error}") from error
-    return found() if isinstance(found, type) else found
-
-
-def _info_flag(info: Any, key: str) -> np.ndarray:
-    """``info[key]`` as a bool array, for one info dict or a batch of them (as HER passes)."""
-    if info is None:
-        return np.asarray(False)
-    if isinstance(info, dict):
-        return np.asarray(bool(info.get(key, False)))
-    return np.asarray([bool(item.get(key, False)) for item in info], dtype=bool)

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import ast
+import importlib
 import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -25,9 +26,12 @@ from typing import Any
 
 import gymnasium as gym
 import yaml
+from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.utils import LinearSchedule
 
 from sb3_prl.callbacks import SubgoalMetricsCallback
+from sb3_prl.common import contract as keys
+from sb3_prl.common.errors import ConfigError
 from sb3_prl.dqn import PRLDQN
 from sb3_prl.safe_load import ImportPolicy
 from sb3_prl.wrapper import find_prl_wrapper
@@ -57,9 +61,8 @@ def zoo_configs_root() -> Path:
     checkout = Path(__file__).resolve().parent.parent / "zoo_configs"
     if (checkout / "__init__.py").is_file():
         return checkout
-    from sb3_prl import zoo_configs
-
-    return Path(zoo_configs.__file__).parent
+    installed = importlib.import_module("sb3_prl.zoo_configs")
+    return Path(str(installed.__file__)).parent
 
 
 # ----------------------------------------------------------------------------- YAML
@@ -69,12 +72,14 @@ class _ZooLoader(yaml.SafeLoader):
 
 def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
     # rl-zoo dumps OrderedDict(list of [key, value]): the one argument is that list.
-    (pairs,) = loader.construct_sequence(node, deep=True)  # type: ignore[arg-type]
+    assert isinstance(node, yaml.SequenceNode)
+    (pairs,) = loader.construct_sequence(node, deep=True)
     return {key: value for key, value in pairs}
 
 
 def _tuple(loader: yaml.SafeLoader, node: yaml.Node) -> tuple[Any, ...]:
-    return tuple(loader.construct_sequence(node, deep=True))  # type: ignore[arg-type]
+    assert isinstance(node, yaml.SequenceNode)
+    return tuple(loader.construct_sequence(node, deep=True))
 
 
 _ZooLoader.add_constructor(
@@ -90,7 +95,7 @@ def read_yaml(path: str | Path) -> Any:
     try:
         return yaml.load(path.read_text(encoding="utf-8"), Loader=_ZooLoader)
     except yaml.YAMLError as error:
-        raise ValueError(f"{path}: not YAML that can be read safely: {error}") from error
+        raise ConfigError(f"{path}: not YAML that can be read safely: {error}") from error
 
 
 def zoo_entry(env_id: str, algo: str = "dqn") -> tuple[dict[str, Any] | None, Path]:
@@ -160,7 +165,7 @@ def literal(text: str, policy: ImportPolicy, what: str) -> Any:
     try:
         return value(ast.parse(text, mode="eval").body)
     except (ValueError, SyntaxError, TypeError, AttributeError) as error:
-        raise ValueError(f"{policy.source}: {what}={text!r} cannot be read: {error}") from error
+        raise ConfigError(f"{policy.source}: {what}={text!r} cannot be read: {error}") from error
 
 
 def algo_kwargs(
@@ -186,7 +191,7 @@ def wrapper_specs(spec: Any) -> list[tuple[str, dict[str, Any]]]:
     if spec is None:
         return []
     items = spec if isinstance(spec, list) else [spec]
-    pairs = []
+    pairs: list[tuple[str, dict[str, Any]]] = []
     for item in items:
         if isinstance(item, str):
             pairs.append((item, {}))
@@ -194,7 +199,7 @@ def wrapper_specs(spec: Any) -> list[tuple[str, dict[str, Any]]]:
             ((name, kwargs),) = item.items()
             pairs.append((str(name), dict(kwargs or {})))
         else:
-            raise ValueError(
+            raise ConfigError(
                 f"env_wrapper entry {item!r}: expected 'module.Class' or {{class: kwargs}}"
             )
     return pairs
@@ -237,9 +242,10 @@ class GameStatistics(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        if (terminated or truncated) and "game_episode" not in info and "is_success" in info:
+        ended = terminated or truncated
+        if ended and keys.GAME_EPISODE not in info and keys.IS_SUCCESS in info:
             info = dict(info)
-            info["subgoal_episode_is_success"] = info.pop("is_success")
+            info["subgoal_episode_is_success"] = info.pop(keys.IS_SUCCESS)
         return obs, reward, terminated, truncated, info
 
 
@@ -253,7 +259,7 @@ class GameMetricsCallback(SubgoalMetricsCallback):
 
     def _on_step(self) -> bool:
         for info in self.locals.get("infos", []):
-            if "game_episode" in info:
+            if keys.GAME_EPISODE in info:
                 self.n_games += 1
         self.logger.record("game/games", self.n_games)
         return super()._on_step()
@@ -285,7 +291,7 @@ def read_zoo_run(folder: str | Path, model_zip: str | Path | None = None) -> Zoo
     folder = Path(folder)
     params = [sub for sub in sorted(folder.iterdir()) if (sub / "args.yml").is_file()]
     if len(params) != 1:
-        raise ValueError(
+        raise ConfigError(
             f"{folder}: expected one sub-folder with args.yml (rl-zoo), found {len(params)}"
         )
     args = read_yaml(params[0] / "args.yml")
@@ -294,7 +300,7 @@ def read_zoo_run(folder: str | Path, model_zip: str | Path | None = None) -> Zoo
         raise FileNotFoundError(f"{config_file} not found: rl-zoo writes it next to args.yml")
     hyperparams = read_yaml(config_file)
     if not isinstance(args, dict) or "env" not in args or not isinstance(hyperparams, dict):
-        raise ValueError(f"{params[0]}: args.yml / config.yml are not rl-zoo's")
+        raise ConfigError(f"{params[0]}: args.yml / config.yml are not rl-zoo's")
     env_id = str(args["env"])
     if model_zip is None:
         candidates = [folder / f"{env_id.replace('/', '-')}.zip", folder / "best_model.zip"]
@@ -332,7 +338,7 @@ def configure_prl(env: Any, options: Mapping[str, Any]) -> None:
     """Set PRL options on the PlannerGuidedWrapper of every env of a VecEnv (or of one env)."""
     unknown = sorted(set(options) - set(PRL_OPTIONS))
     if unknown:
-        raise ValueError(f"unknown PRL options {unknown}; known: {sorted(PRL_OPTIONS)}")
+        raise ConfigError(f"unknown PRL options {unknown}; known: {sorted(PRL_OPTIONS)}")
     if not options:
         return
     while hasattr(env, "venv"):  # VecEnv wrappers (VecTransposeImage, ...)
@@ -344,7 +350,7 @@ def configure_prl(env: Any, options: Mapping[str, Any]) -> None:
     for sub in getattr(env, "envs", [env]):
         prl = find_prl_wrapper(sub)
         if prl is None:
-            raise ValueError(f"prl_options need a PlannerGuidedWrapper in the env, got {sub}")
+            raise ConfigError(f"prl_options need a PlannerGuidedWrapper in the env, got {sub}")
         for name, value in options.items():
             if name == "intrinsic_reward" and prl.reward_mode == "extrinsic":
                 continue  # the wrapper pays no intrinsic reward in that mode
@@ -371,8 +377,16 @@ class ZooPRLDQN(PRLDQN):
         if self.env is not None:
             configure_prl(self.env, self.prl_options)
 
-    def learn(self, *args: Any, callback: Any = None, **kwargs: Any) -> ZooPRLDQN:
-        pending = [callback]
+    def learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "DQN",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> ZooPRLDQN:
+        pending: list[Any] = [callback]
         while pending:
             item = pending.pop()
             if isinstance(item, (list, tuple)):
@@ -381,7 +395,9 @@ class ZooPRLDQN(PRLDQN):
                 pending.extend(getattr(item, "callbacks", []))
                 if getattr(item, "eval_env", None) is not None:
                     configure_prl(item.eval_env, self.prl_options)
-        return super().learn(*args, callback=callback, **kwargs)
+        return super().learn(
+            total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar
+        )
 
 
 def sample_prl_dqn_params(
@@ -452,8 +468,10 @@ def register_algos() -> None:
     for table in (rl_zoo3.utils.ALGOS, rl_zoo3.ALGOS):
         table.setdefault("hdqn", HDQN)
         table.setdefault("prl_dqn", ZooPRLDQN)
-    rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER.setdefault("prl_dqn", sample_prl_dqn_params)
-    rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER.setdefault("prl_dqn", convert_prl_dqn_params)
+    samplers: Any = rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER
+    converters: Any = rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER
+    samplers.setdefault("prl_dqn", sample_prl_dqn_params)
+    converters.setdefault("prl_dqn", convert_prl_dqn_params)
 
 
 def run_zoo(command: str, args: Sequence[str]) -> int:

@@ -183,7 +183,7 @@ def test_learned_meta_controller_only_picks_applicable_subgoals(trained: HDQN) -
     task = env.get_wrapper_attr("task")
     for seed in range(5):
         obs, _ = env.reset(seed=seed)
-        obs, name = trained.set_subgoal(env, obs)
+        obs, name = trained.choose_subgoal(env, obs)
         assert task.action_by_name[name].applicable(env.get_wrapper_attr("state"))
         if trained.meta == "planner":
             assert name in env.get_wrapper_attr("candidate_subgoals")()

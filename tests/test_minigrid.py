@@ -10,8 +10,11 @@ some controller can learn.
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import sys
 from collections import deque
+from types import ModuleType
 from typing import Any
 
 import gymnasium as gym
@@ -45,7 +48,6 @@ from sb3_prl.envs.minigrid_keycorridor import (
     make_keycorridor_prl_env,
 )
 from sb3_prl.envs.minigrid_unlockpickup import make_unlockpickup_prl_env
-from sb3_prl.generalize import format_table, parse_seed_range
 from sb3_prl.planning import GroundedTask, make_planner
 from sb3_prl.wrapper import PlannerGuidedWrapper
 
@@ -384,9 +386,81 @@ def test_task_cache_is_bounded() -> None:
 
 
 # ---------------------------------------------------------------- the study
+def generalize_benchmark() -> ModuleType:
+    """benchmarks/generalize.py, the experiment (a script of the checkout, not the package)."""
+    name = "generalize_benchmark"
+    if name not in sys.modules:
+        from sb3_prl.cli import benchmark_script
+
+        spec = importlib.util.spec_from_file_location(name, benchmark_script("generalize.py"))
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module  # dataclasses look their module up
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
 def test_seed_ranges_are_inclusive_on_the_command_line() -> None:
+    parse_seed_range = generalize_benchmark().parse_seed_range
     assert parse_seed_range("1000-1099") == (1000, 1100)
     assert parse_seed_range("7") == (7, 8)
+    with pytest.raises(ValueError, match="ends before it starts"):
+        parse_seed_range("9-3")
+
+
+class Oracle:
+    """Plays the PRL env ``envs[-1]`` perfectly (the scripted BFS player); as a chooser
+    (h-DQN's meta-controller) it keeps the planner's subgoal and counts its calls."""
+
+    def __init__(self, envs: list[gym.Env]) -> None:
+        self.envs, self.choices = envs, 0
+
+    def predict(self, obs: Any, deterministic: bool = True) -> tuple[int, None]:
+        prl = self.envs[-1]
+        return subgoal_actions(prl)[0], None  # type: ignore[arg-type]
+
+    def choose_subgoal(self, env: Any, obs: Any, deterministic: bool = True) -> tuple[Any, str]:
+        self.choices += 1
+        return obs, env.get_wrapper_attr("subgoal").name
+
+
+class NeverMoves:
+    def predict(self, obs: Any, deterministic: bool = True) -> tuple[int, None]:
+        return LEFT, None  # turning on the spot wins no game
+
+
+def test_the_study_scores_an_oracle_at_one_and_a_still_agent_at_zero(
+    tmp_path: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    study = generalize_benchmark()
+    envs: list[gym.Env] = []
+    for method, make in list(study.ENV_MAKERS.items()):
+
+        def keep(size: int, config: Any, seeds: Any, make: Any = make) -> gym.Env:
+            envs.append(make(size, config, seeds))
+            return envs[-1]
+
+        monkeypatch.setitem(study.ENV_MAKERS, method, keep)
+    oracle = Oracle(envs)
+    models = {"prl-dqn": oracle, "hdqn": oracle, "dqn": NeverMoves()}
+    monkeypatch.setattr(study, "train_method", lambda method, config: (models[method], 0.0))
+    config = study.GeneralizeConfig(
+        test_sizes=(5, 8),
+        test_seeds=(1000, 1003),
+        epsilon=0.0,
+        out=str(tmp_path / "generalization.json"),
+        plot=None,
+    )
+    records = study.run_generalization(config, log=lambda line: None)
+    rates = {(r["method"], r["test_set"]): r["success_rate"] for r in records}
+    assert rates == {
+        (method, f"DoorKey-{size}x{size} seeds 1000-1002"): 1.0 if method != "dqn" else 0.0
+        for method in ("prl-dqn", "dqn", "hdqn")
+        for size in (5, 8)
+    }
+    # h-DQN's rows were played with its meta-controller choosing every subgoal
+    assert oracle.choices >= 2 * 3 * 3  # two sizes, three games, three subgoals or more
+    assert json.loads((tmp_path / "generalization.json").read_text()) == records
 
 
 def test_generalize_smoke_run_writes_records_table_and_plot(tmp_path: Any, capsys: Any) -> None:
@@ -412,15 +486,13 @@ def test_generalize_smoke_run_writes_records_table_and_plot(tmp_path: Any, capsy
     )
     assert code == 0
     records = json.loads(out.read_text())
-    methods = {r["method"] for r in records}
-    assert {"prl-dqn", "dqn"} <= methods
-    assert len(records) == 2 * len(methods)
+    assert [r["method"] for r in records] == ["prl-dqn"] * 2 + ["dqn"] * 2 + ["hdqn"] * 2
     for record in records:
         assert record["train_set"] == "DoorKey-5x5+6x6 seeds 0-3"
         assert record["test_set"] in ("DoorKey-5x5 seeds 1000-1001", "DoorKey-8x8 seeds 1000-1001")
         assert record["episodes"] == 2 and record["steps"] == 200
-        assert 0.0 <= record["success_rate"] <= 1.0
+        assert record["success_rate"] in (0.0, 0.5, 1.0)  # a rate of two games
         assert record["command"].startswith("sb3-prl generalize --steps 200")
     assert plot.stat().st_size > 0
     assert "| DoorKey-8x8 seeds 1000-1001 |" in capsys.readouterr().out
-    assert format_table(records).count("\n") == 3
+    assert generalize_benchmark().format_table(records).count("\n") == 3

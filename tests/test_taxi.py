@@ -145,19 +145,23 @@ def test_registered_id_passes_the_checkers() -> None:
     sb3_check_env(env, warn=True)
 
 
-def test_benchmark_lockstep_evaluation_scores_a_perfect_controller_at_the_optimum() -> None:
+def test_benchmark_evaluation_scores_a_perfect_controller_at_the_optimum() -> None:
     benchmark = load_benchmark()
-    envs = [make_taxi_prl_env() for _ in range(3)]
+    env = make_taxi_prl_env()
 
     class Scripted:
-        """Acts for the games still running, in the evaluator's order (env index)."""
+        """Carries out the wrapper's current subgoal on the one env being evaluated."""
 
-        def predict(self, batch: dict, deterministic: bool = True) -> tuple[np.ndarray, None]:
-            running = [env for env in envs if not getattr(env, "_game_over", False)]
-            actions = []
-            for env in running[: len(batch["observation"])]:
-                taxi = tuple(int(v) for v in env.unwrapped.decode(env.unwrapped.s)[:2])
-                actions.append(scripted_action(env.subgoal.name, taxi))
-            return np.array(actions), None
+        def predict(self, obs: dict, deterministic: bool = True) -> tuple[np.ndarray, None]:
+            taxi = tuple(int(v) for v in env.unwrapped.decode(env.unwrapped.s)[:2])
+            return np.array(scripted_action(env.subgoal.name, taxi)), None
 
-    assert benchmark.lockstep_return(Scripted(), envs, prl=True) == benchmark.optimal_mean(3)
+    assert benchmark.greedy_return(Scripted(), env, 3) == benchmark.optimal_mean(3)
+    # and a controller that never moves is scored below it (the check can fail)
+    idle = make_taxi_prl_env(max_subgoal_steps=5)
+    assert benchmark.greedy_return(AlwaysNorth(), idle, 3) < benchmark.optimal_mean(3)
+
+
+class AlwaysNorth:
+    def predict(self, obs: dict, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        return np.array(1), None  # north until the top row, for ever: never a drop-off

@@ -6,6 +6,8 @@ Registration lives in this one place (as in Minigrid) and runs at import, so
 
 from __future__ import annotations
 
+from typing import Any
+
 import gymnasium as gym
 
 from sb3_prl.envs.keydoor import KeyDoorEnv, keydoor_atoms, keydoor_problem_text
@@ -13,7 +15,7 @@ from sb3_prl.envs.keydoor import KeyDoorEnv, keydoor_atoms, keydoor_problem_text
 __all__ = ["KeyDoorEnv", "keydoor_atoms", "keydoor_problem_text", "register_envs"]
 
 
-def _register(env_id: str, entry_point: str, **kwargs: object) -> None:
+def _register(env_id: str, entry_point: str, **kwargs: Any) -> None:
     """Register once: re-importing (tests, notebooks, subprocess vec envs) must not warn."""
     if env_id not in gym.registry:
         gym.register(id=env_id, entry_point=entry_point, **kwargs)

@@ -30,7 +30,7 @@ import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar, SupportsFloat
+from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -139,7 +139,7 @@ class KeyDoorEnv(gym.Env[np.ndarray, np.int64]):
     :param render_mode: ``None`` or ``"rgb_array"``.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 8}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 8}
 
     def __init__(self, size: int = 7, max_steps: int = 100, render_mode: str | None = None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -170,7 +170,9 @@ class KeyDoorEnv(gym.Env[np.ndarray, np.int64]):
         self.steps = 0
         return self._obs(), self._info()
 
-    def step(self, action: int) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+    def step(
+        self, action: np.int64 | int
+    ) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         action = int(action)
         reward = 0.0
         terminated = False
@@ -203,7 +205,8 @@ class KeyDoorEnv(gym.Env[np.ndarray, np.int64]):
 
     def set_state(self, state: tuple[Cell, bool, bool]) -> None:
         agent, has_key, door_open = state
-        self.agent, self.has_key, self.door_open = tuple(agent), bool(has_key), bool(door_open)
+        self.agent = (int(agent[0]), int(agent[1]))
+        self.has_key, self.door_open = bool(has_key), bool(door_open)
 
     def _next_to_door(self) -> bool:
         (ax, ay), (dx, dy) = self.agent, self.door_pos

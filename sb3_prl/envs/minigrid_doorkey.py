@@ -35,7 +35,7 @@ network trained on 5x5 and 6x6 layouts runs unchanged on 8x8 and 16x16 ones.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 from minigrid.minigrid_env import MiniGridEnv
@@ -65,7 +65,7 @@ class DoorKeyAtoms:
         self.layouts = LayoutCache(TwoRoomLayout.find)
 
     def __call__(self, env: gym.Env, obs: Any, info: dict[str, Any]) -> list[str]:
-        base: MiniGridEnv = env.unwrapped  # type: ignore[assignment]
+        base = cast(MiniGridEnv, env.unwrapped)
         layout = self.layouts.get(base)
         x, y = int(base.agent_pos[0]), int(base.agent_pos[1])
         in_key_room = x < layout.split_x
@@ -84,11 +84,6 @@ class DoorKeyAtoms:
         if (x, y) == layout.goal_pos:
             facts.append("(at-goal)")
         return facts
-
-
-def doorkey_atoms(env: gym.Env, obs: Any, info: dict[str, Any]) -> list[str]:
-    """W for DoorKey as a plain function (finds the layout afresh: slower, stateless)."""
-    return DoorKeyAtoms()(env, obs, info)
 
 
 def make_doorkey_prl_env(

@@ -31,10 +31,11 @@ locked door is still locked.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 from minigrid.core.world_object import Door, WorldObj
+from minigrid.envs import KeyCorridorEnv
 from minigrid.minigrid_env import MiniGridEnv
 
 from sb3_prl.envs.minigrid_base import (
@@ -92,8 +93,9 @@ class KeyCorridorLayout:
     key: WorldObj | None
 
     @classmethod
-    def find(cls, base: MiniGridEnv) -> KeyCorridorLayout:
-        room_grid: Any = base.room_grid  # type: ignore[attr-defined]
+    def find(cls, env: MiniGridEnv) -> KeyCorridorLayout:
+        base = cast(KeyCorridorEnv, env)
+        room_grid: Any = base.room_grid
         door_at: dict[tuple[int, int], tuple[str, Door]] = {}
         doors: dict[str, tuple[str, str]] = {}
         lock_door, lock = "", None
@@ -110,9 +112,10 @@ class KeyCorridorLayout:
                     door_at[(int(x), int(y))] = (name, door)
                     if door.is_locked:
                         lock_door, lock = name, door
-        ball: WorldObj = base.obj  # type: ignore[attr-defined]
+        ball: WorldObj = base.obj
         key = next((obj for obj in base.grid.grid if obj is not None and obj.type == "key"), None)
-        stride = base.room_size - 1  # type: ignore[attr-defined]
+        stride = base.room_size - 1
+        assert ball.cur_pos is not None  # the ball is on the grid once the layout is built
         ball_x, ball_y = int(ball.cur_pos[0]), int(ball.cur_pos[1])
         ball_room = room_name(ball_x // stride, ball_y // stride)
         return cls(stride, door_at, doors, lock_door, lock, ball_room, ball, key)
@@ -147,7 +150,7 @@ def keycorridor_problem_text(env: gym.Env) -> str:
     doors' states, the key's room) are placeholders that atoms() replaces; with them the
     text is a complete problem for ``sb3-prl plan``.
     """
-    base: MiniGridEnv = env.unwrapped  # type: ignore[assignment]
+    base = cast(KeyCorridorEnv, env.unwrapped)
     layout = KeyCorridorLayout.find(base)
     statics = [f"(ball-in {layout.ball_room})"]
     for door, rooms in layout.doors.items():
@@ -157,7 +160,7 @@ def keycorridor_problem_text(env: gym.Env) -> str:
     init += [f"({door_state(obj)} {name})" for name, obj in layout.door_at.values()]
     if layout.key is not None and layout.key.cur_pos is not None:
         init.append(f"(key-in {layout.room_at(*map(int, layout.key.cur_pos))})")
-    rows = len(base.room_grid)  # type: ignore[attr-defined]
+    rows = len(base.room_grid)
     return _problem_text("minigrid-keycorridor-layout", layout.doors, statics, init, rows)
 
 
@@ -201,7 +204,7 @@ class KeyCorridorAtoms:
         self.layouts = LayoutCache(KeyCorridorLayout.find)
 
     def __call__(self, env: gym.Env, obs: Any, info: dict[str, Any]) -> list[str]:
-        base: MiniGridEnv = env.unwrapped  # type: ignore[assignment]
+        base = cast(KeyCorridorEnv, env.unwrapped)
         layout = self.layouts.get(base)
         x, y = int(base.agent_pos[0]), int(base.agent_pos[1])
         doorway = layout.door_at.get((x, y))
@@ -214,7 +217,8 @@ class KeyCorridorAtoms:
             facts.append(f"(carrying-{holding})")
         key_needed = layout.lock is not None and layout.lock.is_locked
         if key_needed and on_grid(base, layout.key):
-            key_x, key_y = layout.key.cur_pos  # type: ignore[union-attr]
+            assert layout.key is not None and layout.key.cur_pos is not None  # on_grid
+            key_x, key_y = layout.key.cur_pos
             facts.append(f"(key-in {layout.room_at(int(key_x), int(key_y))})")
         facts.append(f"(facing {self._faced(layout, base, holding, key_needed)})")
         return facts
@@ -230,7 +234,7 @@ class KeyCorridorAtoms:
         if ahead.type == "door":
             x, y = base.front_pos
             name = layout.door_at[(int(x), int(y))][0]
-            if ahead.is_locked:  # type: ignore[attr-defined]
+            if isinstance(ahead, Door) and ahead.is_locked:
                 return name if holding == "key" else "nothing"
             return name if name != layout.lock_door or holding is None else "nothing"
         if holding is None and ahead.type == "key" and key_needed:

@@ -31,7 +31,7 @@ fact                           holds when
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 from minigrid.minigrid_env import MiniGridEnv
@@ -57,7 +57,7 @@ class UnlockPickupAtoms:
         self.layouts = LayoutCache(TwoRoomLayout.find)
 
     def __call__(self, env: gym.Env, obs: Any, info: dict[str, Any]) -> list[str]:
-        base: MiniGridEnv = env.unwrapped  # type: ignore[assignment]
+        base = cast(MiniGridEnv, env.unwrapped)
         layout = self.layouts.get(base)
         in_key_room = int(base.agent_pos[0]) < layout.split_x
         door = layout.door

@@ -27,11 +27,12 @@ Taxi-v3's.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.envs.toy_text.taxi import TaxiEnv
 
 from sb3_prl.wrapper import PlannerGuidedWrapper
 
@@ -67,7 +68,7 @@ def taxi_atoms(env: gym.Env, obs: Any, info: dict[str, Any]) -> list[str]:
 
 def adjacent_cells(env: gym.Env) -> list[tuple[tuple[int, int], tuple[int, int]]]:
     """Pairs of cells one move apart, read off the map (``|`` is a wall)."""
-    desc = env.unwrapped.desc  # type: ignore[attr-defined]
+    desc = cast(TaxiEnv, env.unwrapped).desc
     pairs = []
     for row in range(ROWS):
         for column in range(COLUMNS):
@@ -118,7 +119,8 @@ class TaxiOneHot(gym.ObservationWrapper):
         self.observation_space = spaces.Box(0.0, 1.0, shape=(19,), dtype=np.float32)
 
     def observation(self, observation: Any) -> np.ndarray:
-        row, column, passenger, destination = self.env.unwrapped.decode(int(observation))  # type: ignore[attr-defined]
+        taxi = cast(TaxiEnv, self.env.unwrapped)
+        row, column, passenger, destination = taxi.decode(int(observation))
         vector = np.zeros(19, dtype=np.float32)
         vector[[row, 5 + column, 10 + passenger, 15 + destination]] = 1.0
         return vector

@@ -1,18 +1,9 @@
 """h-DQN: a learned meta-controller picks subgoals, a goal-conditioned DQN reaches them.
 
-The two levels, on a PlannerGuidedWrapper-wrapped env::
-
-    controller episode begins (reset) --> meta-controller picks subgoal g from the meta
-        state (observation, achieved_goal); env.set_subgoal(g) puts it in desired_goal
-    controller (SB3 DQN, ε_g-greedy) acts until g is reached, fails or times out,
-        learning from the wrapper's intrinsic reward
-    controller episode ends --> meta transition (s at the choice, g, summed extrinsic
-        reward, s' at the episode's end) into the meta replay buffer; pick the next g
-
-The controller is SB3's DQN unchanged (its replay buffer, its train step); this class
-only hooks the rollout where SB3 lets an algorithm do so: ``_setup_learn`` (first
-subgoals), ``_sample_action`` (exploration per subgoal), ``_store_transition`` (meta
-bookkeeping after every step) and ``train`` (a meta update after each controller one).
+The algorithm class, in SB3's DQN: its setup, the rollout hooks and the save/load of
+both levels. The meta-controller's own pieces are in :mod:`sb3_prl.hdqn.meta`, the
+controller's per-subgoal ε in :mod:`sb3_prl.exploration`, the wrapper contract it reads
+in :mod:`sb3_prl.common.contract`; ``docs/hdqn.md`` is the prose.
 """
 
 from __future__ import annotations
@@ -20,6 +11,7 @@ from __future__ import annotations
 import io
 import warnings
 from collections import deque
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar, Literal, TypeVar
 
@@ -40,24 +32,28 @@ from stable_baselines3.common.utils import (
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.dqn import DQN
 from stable_baselines3.dqn.policies import DQNPolicy, MultiInputPolicy, QNetwork
-from torch.nn import functional as F
 
-from sb3_prl.exploration import SubgoalExploration
+from sb3_prl.common import contract as keys
+from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
+from sb3_prl.exploration import SubgoalExploration, success_rate_epsilon
+from sb3_prl.hdqn.meta import (
+    MASK_KEY,
+    META_KEYS,
+    masked_choice,
+    meta_buffer,
+    meta_buffer_path,
+    meta_td_loss,
+    precondition_mask,
+    read_subgoals,
+)
 from sb3_prl.hdqn.policies import HDQNPolicy, check_goal_space
+from sb3_prl.planning.task import normalize_fact
 
 SelfHDQN = TypeVar("SelfHDQN", bound="HDQN")
 MetaMode = Literal["learned", "planner"]
 META_MODES: tuple[str, ...] = ("learned", "planner")
 METHOD_NAMES: dict[str, str] = {"learned": "h-dqn", "planner": "sorl-style"}
-META_KEYS: tuple[str, ...] = ("observation", "achieved_goal")
-MASK_KEY = "subgoal_mask"
-ENDED = ("achieved", "deviated", "timeout")  # outcomes that count as an attempt
-
-
-def action_name(name: str) -> str:
-    """A ground action's name as the wrapper spells it, with parentheses."""
-    name = " ".join(name.strip().split())
-    return name if name.startswith("(") else f"({name})"
+__all__ = ["HDQN", "MASK_KEY", "META_KEYS", "META_MODES", "METHOD_NAMES"]
 
 
 class HDQN(DQN):
@@ -67,60 +63,15 @@ class HDQN(DQN):
     Learning: Integrating Temporal Abstraction and Intrinsic Motivation", NeurIPS 2016,
     https://arxiv.org/abs/1604.06057
 
-    The controller is the DQN of this class (its policy is :class:`HDQNPolicy` or any
-    DQN policy for Dict observations) and learns from the wrapper's intrinsic reward.
-    The meta-controller is a second DQN, over subgoals: a Q-network on the meta state
-    (``observation`` and ``achieved_goal``) with one output per subgoal, its own replay
-    buffer of ``(s, g, sum of extrinsic rewards, s')`` transitions, stored when the
-    subgoal's controller episode ends, ``s`` being the observation when ``g`` was chosen
-    and ``s'`` the observation when the controller episode ended (not the first
-    observation after it, nor the reset observation of a new game). The transition is
-    terminal when the game ended (not by a time limit).
-
-    Subgoals are ground actions of the PDDL domain; the wrapper turns each into facts
-    that must hold or must not (U). ``meta="learned"`` (method ``"h-dqn"``) chooses
-    among all of them, or the ``subgoals`` given, and with ``mask_subgoals`` only among
-    those whose preconditions hold in the current symbolic state: the others cannot
-    be done by one controller episode, since the episode ends at the first change of the
-    symbolic state, so masking removes only certain failures. The mask is read off
-    ``achieved_goal``, so it is also known for the next states in the buffer, where the
-    TD target maximises over the next state's valid subgoals only.
-
-    ``meta="planner"`` (method ``"sorl-style"``) is a labelled reconstruction in the
-    spirit of SORL (Jin et al., "Creativity of AI: Automatic Symbolic Option Discovery
-    for Facilitating Deep Reinforcement Learning", AAAI 2022,
-    https://arxiv.org/abs/2112.09836) and SDRL (Lyu et al., "SDRL: Interpretable and
-    Data-efficient Deep Reinforcement Learning Leveraging Symbolic Planning", AAAI 2019,
-    https://arxiv.org/abs/1811.00090), neither of which has public code: the planner
-    proposes the candidates (the applicable actions that start some optimal plan,
-    ``candidate_subgoals()``), the meta-controller learns from extrinsic reward which
-    to take, and the controller is the one above. Kept from the papers: the split into
-    planner (proposes), meta-controller (evaluates from extrinsic reward) and
-    controller (learns subtasks from intrinsic reward), and symbolic actions as
-    subtasks. Left out: SORL's learning of action models and options from
-    trajectories (the PDDL domain is given here); SDRL's plan-quality loop (a planner
-    asked for ever better plans against a learned quality threshold), its R-learning
-    of subtask values and its dropping of subtasks the controller fails to learn; one
-    controller network per subtask (one goal-conditioned network here); and any
-    candidate off the optimal plans. When the planner has no candidate (the task is
-    unsolvable from here), the wrapper's own subgoal stays and no meta transition is
-    stored for that controller episode.
-
-    Exploration. The controller's ε for subgoal ``g`` is annealed by ``g``'s success rate,
-    as in the paper's adaptive annealing per goal:
-    ``ε_g = clip(1 - success_rate_g, exploration_final_eps, exploration_initial_eps)``,
-    the rate over ``g``'s last ``subgoal_success_window`` attempts (reached, failed or
-    timed out), and ``exploration_initial_eps`` before the first attempt. Before
-    ``learning_starts`` the controller acts at random, as SB3's DQN does. The
-    meta-controller's ε is annealed linearly over training, from
-    ``meta_exploration_initial_eps`` to ``meta_exploration_final_eps``. :meth:`predict`
-    is the controller's (DQN's: ``exploration_rate`` is the last ε_g used);
-    :meth:`predict_subgoal` is the meta-controller's, and :meth:`set_subgoal` applies it
-    to a single env after its ``reset()``, for game loops and evaluation.
-
-    One VecEnv with any number of envs works (each env keeps its own pending meta
-    transition). VecNormalize is refused: the meta-controller sets subgoals through
-    ``env_method``, past the normalisation.
+    The controller is this DQN (its policy :class:`HDQNPolicy`), learning from the
+    wrapper's intrinsic reward; the meta-controller is a second DQN over subgoals
+    (ground actions of the domain), learning from the extrinsic reward summed over each
+    controller episode. ``meta="learned"`` (``"h-dqn"``) chooses among the subgoals
+    whose preconditions hold; ``meta="planner"`` (``"sorl-style"``, after SORL and SDRL)
+    among the planner's candidates. The controller's ε is per subgoal: ``1 -`` its
+    success rate, clipped to ``[exploration_final_eps, exploration_initial_eps]``.
+    :meth:`choose_subgoal` lets the meta-controller drive a single env in a game loop.
+    VecNormalize is refused. How and why, in full: ``docs/hdqn.md``.
 
     :param policy: the controller's policy: ``"HDQNPolicy"`` or its alias
         ``"MultiInputPolicy"``, or any DQN policy class for Dict observations (SB3's
@@ -128,8 +79,9 @@ class HDQN(DQN):
     :param env: a PlannerGuidedWrapper-wrapped env (or VecEnv of them, or its id),
         ``end_on_subgoal=True``, reward mode ``"intrinsic"``.
     :param meta: ``"learned"`` (h-DQN) or ``"planner"`` (SORL-style: the planner proposes).
-    :param subgoals: names of the ground actions the meta-controller chooses among;
-        default all of the domain's (``wrapper.task.actions``).
+    :param subgoals: names of the ground actions the meta-controller chooses among, in
+        any case and spacing (``"Move c1-5 c1-4"``); default all of the domain's
+        (``wrapper.task.actions``).
     :param mask_subgoals: in ``"learned"`` mode, choose only subgoals whose
         preconditions hold now (those whose preconditions never hold otherwise cost a
         whole wasted controller episode each).
@@ -310,10 +262,11 @@ class HDQN(DQN):
                 "HDQN does not support VecNormalize: subgoals are set through env_method, "
                 "past the normalisation"
             )
-        if not env.has_attr("set_subgoal") or not env.has_attr("candidate_subgoals"):
+        missing = [name for name in keys.SUBGOAL_ENV_MEMBERS if not env.has_attr(name)]
+        if missing:
             raise TypeError(
-                "HDQN needs a PlannerGuidedWrapper-wrapped env (with set_subgoal() and "
-                "candidate_subgoals()), e.g. gym.make('sb3_prl/KeyDoor-PRL-v0')"
+                f"HDQN needs a PlannerGuidedWrapper-wrapped env (it lacks {missing}), "
+                "e.g. gym.make('sb3_prl/KeyDoor-PRL-v0')"
             )
         if not all(env.get_attr("end_on_subgoal")):
             raise ValueError(
@@ -333,34 +286,13 @@ class HDQN(DQN):
     def _read_subgoals(self, env: VecEnv, subgoals: list[str] | None) -> None:
         """Fix the subgoal list and each subgoal's preconditions as goal-slot masks."""
         task = env.get_attr("task", indices=[0])[0]
-        if subgoals is None:
-            names = [action.name for action in task.actions]
-        else:
-            names = [action_name(name) for name in subgoals]
-            unknown = [name for name in names if name not in task.action_by_name]
-            if unknown:
-                raise ValueError(
-                    f"no ground action(s) {unknown} in the domain; names look like "
-                    f"{task.actions[0].name!r}"
-                )
-            if len(set(names)) != len(names):
-                raise ValueError(f"subgoals repeat a name: {names}")
-        if not names:
-            raise ValueError("the domain has no ground actions to use as subgoals")
-        preconditions = np.zeros((len(names), len(task.facts)), dtype=np.float32)
-        for row, name in enumerate(names):
-            for fact in task.action_by_name[name].preconditions:
-                if fact in task.fact_index:
-                    preconditions[row, task.fact_index[fact]] = 1.0
-        self.subgoal_names = names
-        self.subgoal_preconditions = preconditions
+        self.subgoal_names, self.subgoal_preconditions = read_subgoals(task, subgoals)
 
     def _setup_model(self) -> None:
         super()._setup_model()
         assert isinstance(self.observation_space, spaces.Dict)
         meta_space = spaces.Dict({key: self.observation_space[key] for key in META_KEYS})
         n_subgoals = len(self.subgoal_names)
-        mask_space = spaces.Box(0.0, 1.0, shape=(n_subgoals,), dtype=np.float32)
         self.meta_observation_space = meta_space
         self.meta_action_space = spaces.Discrete(n_subgoals)
         self.meta_lr_schedule = FloatSchedule(self.meta_learning_rate)
@@ -372,15 +304,8 @@ class HDQN(DQN):
         ).to(self.device)
         self.meta_q_net = self.meta_policy.q_net
         self.meta_q_net_target = self.meta_policy.q_net_target
-        # One env's transitions at a time: meta transitions of different envs end at
-        # different steps. The mask is stored with each state for the masked TD target.
-        self.meta_replay_buffer = DictReplayBuffer(
-            self.meta_buffer_size,
-            spaces.Dict({**meta_space.spaces, MASK_KEY: mask_space}),
-            self.meta_action_space,
-            device=self.device,
-            n_envs=1,
-            handle_timeout_termination=False,
+        self.meta_replay_buffer = meta_buffer(
+            self.meta_buffer_size, meta_space, n_subgoals, self.device
         )
         self.meta_exploration_schedule = LinearSchedule(
             self.meta_exploration_initial_eps,
@@ -423,18 +348,17 @@ class HDQN(DQN):
     # ------------------------------------------------------------------ subgoal choice
     def _precondition_mask(self, achieved_goal: np.ndarray) -> np.ndarray:
         """Subgoals whose preconditions all hold in the state ``achieved_goal`` encodes."""
-        holds = (np.asarray(achieved_goal, dtype=np.float32).reshape(-1) > 0.5).astype(np.float32)
-        return self.subgoal_preconditions @ holds >= self.subgoal_preconditions.sum(axis=1) - 0.5
+        return precondition_mask(self.subgoal_preconditions, achieved_goal)
 
     def _valid_subgoals(self, index: int, meta_obs: dict[str, np.ndarray]) -> np.ndarray:
         """The subgoals env ``index`` may be given now, as a boolean mask."""
         assert self.env is not None
         if self.meta == "planner":
-            candidates = set(self.env.env_method("candidate_subgoals", indices=[index])[0])
+            candidates = set(self.env.env_method(keys.CANDIDATE_SUBGOALS, indices=[index])[0])
             return np.array([name in candidates for name in self.subgoal_names], dtype=bool)
         if not self.mask_subgoals:
             return np.ones(len(self.subgoal_names), dtype=bool)
-        mask = self._precondition_mask(meta_obs["achieved_goal"])
+        mask = self._precondition_mask(meta_obs[keys.ACHIEVED_GOAL])
         # No applicable subgoal (a dead end of the domain): any choice is as good.
         return mask if mask.any() else np.ones_like(mask)
 
@@ -458,10 +382,11 @@ class HDQN(DQN):
         single = not self.meta_policy.is_vectorized_observation(obs)
         if single:
             obs = {key: value[None] for key, value in obs.items()}
-        n = obs["achieved_goal"].shape[0]
+        n = obs[keys.ACHIEVED_GOAL].shape[0]
         if mask is None:
             if self.meta == "learned" and self.mask_subgoals:
-                mask = np.stack([self._precondition_mask(goal) for goal in obs["achieved_goal"]])
+                goals = obs[keys.ACHIEVED_GOAL]
+                mask = np.stack([self._precondition_mask(goal) for goal in goals])
                 mask[~mask.any(axis=1)] = True
             else:
                 mask = np.ones((n, len(self.subgoal_names)), dtype=bool)
@@ -470,13 +395,7 @@ class HDQN(DQN):
         obs_tensor, _ = self.meta_policy.obs_to_tensor(obs)
         with th.no_grad():
             q_values = self.meta_q_net(obs_tensor).cpu().numpy()
-        q_values = np.where(mask, q_values, -np.inf)
-        choice = np.where(mask.any(axis=1), q_values.argmax(axis=1), -1)
-        if not deterministic:
-            for row in range(n):
-                allowed = np.flatnonzero(mask[row])
-                if len(allowed) and np.random.rand() < self.meta_exploration_rate:
-                    choice[row] = np.random.choice(allowed)
+        choice = masked_choice(q_values, mask, self.meta_exploration_rate, deterministic)
         return choice[0] if single else choice
 
     def _begin_controller_episode(self, index: int, mask: np.ndarray | None = None) -> None:
@@ -488,10 +407,10 @@ class HDQN(DQN):
         choice = int(self.predict_subgoal(start, mask, deterministic=False))
         if choice >= 0:
             name = self.subgoal_names[choice]
-            obs = self.env.env_method("set_subgoal", name, indices=[index])[0]
+            obs = self.env.env_method(keys.SET_SUBGOAL, name, indices=[index])[0]
             # set_subgoal changes the desired goal only; the rest already went through
             # the VecEnv's wrappers (an image transpose, say), so it is kept as it is.
-            self._last_obs["desired_goal"][index] = obs["desired_goal"]
+            self._last_obs[keys.DESIRED_GOAL][index] = obs[keys.DESIRED_GOAL]
         else:
             name = self.env.get_attr("subgoal", indices=[index])[0].name
         self._meta_start[index] = {**start, MASK_KEY: mask.astype(np.float32)}
@@ -499,13 +418,14 @@ class HDQN(DQN):
         self._meta_return[index] = 0.0
         self._current_subgoal[index] = name
 
-    def set_subgoal(
+    def choose_subgoal(
         self, env: gym.Env, observation: dict[str, np.ndarray], deterministic: bool = True
     ) -> tuple[dict[str, np.ndarray], str]:
-        """Let the meta-controller set the subgoal of a single env right after its reset.
+        """Let the meta-controller choose the subgoal of a single env right after its reset.
 
         For game loops and evaluation outside :meth:`learn`: ``obs, _ = env.reset()``,
-        then ``obs, subgoal = model.set_subgoal(env, obs)``, then the controller acts.
+        then ``obs, subgoal = model.choose_subgoal(env, obs)``, then the controller acts
+        (:func:`~sb3_prl.evaluation.evaluate_games` does this).
 
         :param env: a (non-vectorised) PlannerGuidedWrapper-wrapped env.
         :param observation: the observation ``reset()`` returned.
@@ -514,7 +434,7 @@ class HDQN(DQN):
             wrapper's own subgoal where no candidate was allowed).
         """
         if self.meta == "planner":
-            candidates = set(env.get_wrapper_attr("candidate_subgoals")())
+            candidates = set(env.get_wrapper_attr(keys.CANDIDATE_SUBGOALS)())
             mask = np.array([name in candidates for name in self.subgoal_names], dtype=bool)
         else:
             mask = None
@@ -522,7 +442,19 @@ class HDQN(DQN):
         if choice < 0:
             return observation, env.get_wrapper_attr("subgoal").name
         name = self.subgoal_names[choice]
-        return env.get_wrapper_attr("set_subgoal")(name), name
+        return env.get_wrapper_attr(keys.SET_SUBGOAL)(name), name
+
+    def set_subgoal(
+        self, env: gym.Env, observation: dict[str, np.ndarray], deterministic: bool = True
+    ) -> tuple[dict[str, np.ndarray], str]:
+        """Deprecated name of :meth:`choose_subgoal` (the wrapper's ``set_subgoal`` sets a
+        given subgoal; this one chooses it)."""
+        warnings.warn(
+            "HDQN.set_subgoal(env, obs) is now HDQN.choose_subgoal(env, obs)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.choose_subgoal(env, observation, deterministic)
 
     # ------------------------------------------------------------------ controller exploration
     def record_subgoal_outcome(self, subgoal: str, achieved: bool) -> None:
@@ -534,22 +466,26 @@ class HDQN(DQN):
 
     def subgoal_success_rate(self, subgoal: str) -> float | None:
         """Success rate over ``subgoal``'s last attempts; None before the first."""
-        outcomes = self.subgoal_outcomes.get(subgoal) or self.subgoal_outcomes.get(
-            action_name(subgoal)
-        )
+        outcomes = self._outcomes_of(subgoal)
         return float(np.mean(outcomes)) if outcomes else None
 
     def subgoal_exploration_rate(self, subgoal: str) -> float:
         """The controller's ε while pursuing ``subgoal``: ``1 - success rate``, clipped."""
-        rate = self.subgoal_success_rate(subgoal)
-        if rate is None:
-            return self.exploration_initial_eps
-        return float(np.clip(1.0 - rate, self.exploration_final_eps, self.exploration_initial_eps))
+        return success_rate_epsilon(
+            self._outcomes_of(subgoal) or (),
+            self.exploration_initial_eps,
+            self.exploration_final_eps,
+        )
+
+    def _outcomes_of(self, subgoal: str) -> deque[bool] | None:
+        """``subgoal``'s recent attempts, its name in any spelling."""
+        found = self.subgoal_outcomes.get(subgoal)
+        return found if found is not None else self.subgoal_outcomes.get(normalize_fact(subgoal))
 
     def _controller_eps(self, index: int) -> float:
         """ε of env ``index``'s current attempt, by whichever schedule is configured."""
         if self.subgoal_exploration is not None and isinstance(self._last_obs, dict):
-            return self.subgoal_exploration.epsilon(self._last_obs["desired_goal"][index])
+            return self.subgoal_exploration.epsilon(self._last_obs[keys.DESIRED_GOAL][index])
         return self.subgoal_exploration_rate(self._current_subgoal[index])
 
     def _sample_action(
@@ -580,22 +516,24 @@ class HDQN(DQN):
             # Before SB3 moves _last_obs on: its desired goal is the ended attempt's.
             assert isinstance(self._last_obs, dict)
             for index, info in enumerate(infos):
-                if info.get("subgoal_outcome") in ENDED:
+                outcome = attempt_outcome(info)
+                if outcome is not None:
                     self.subgoal_exploration.record(
-                        self._last_obs["desired_goal"][index],
-                        info["subgoal_outcome"] == "achieved",
-                        str(info.get("subgoal", "")),
+                        self._last_obs[keys.DESIRED_GOAL][index],
+                        outcome is SubgoalOutcome.ACHIEVED,
+                        str(info.get(keys.SUBGOAL, "")),
                     )
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
         for index, info in enumerate(infos):
-            self._meta_return[index] += float(info.get("extrinsic_reward", 0.0))
-            if info.get("subgoal_outcome") in ENDED:
-                subgoal = info.get("subgoal", self._current_subgoal[index])
-                self.record_subgoal_outcome(subgoal, info["subgoal_outcome"] == "achieved")
+            self._meta_return[index] += float(info.get(keys.EXTRINSIC_REWARD, 0.0))
+            outcome = attempt_outcome(info)
+            if outcome is not None:
+                subgoal = info.get(keys.SUBGOAL, self._current_subgoal[index])
+                self.record_subgoal_outcome(subgoal, outcome is SubgoalOutcome.ACHIEVED)
             if dones[index]:
                 self._end_controller_episode(index, info)
 
-    def _end_controller_episode(self, index: int, info: dict[str, Any]) -> None:
+    def _end_controller_episode(self, index: int, info: Mapping[str, Any]) -> None:
         """Store env ``index``'s meta transition, then pick the next subgoal.
 
         ``s'`` is the controller episode's last observation, from the VecEnv's
@@ -603,7 +541,7 @@ class HDQN(DQN):
         the next episode's first one (in a new game, if this one ended).
         """
         assert isinstance(self._last_obs, dict)
-        game = info.get("game_episode")
+        game = info.get(keys.GAME_EPISODE)
         game_over = game is not None
         next_start = {key: self._last_obs[key][index] for key in META_KEYS}
         next_mask = self._valid_subgoals(index, next_start)
@@ -613,9 +551,9 @@ class HDQN(DQN):
             end = {key: np.asarray(terminal[key]) for key in META_KEYS}
             # If the game goes on, the next choice is made at s' itself; if it ended (by a
             # time limit, else the mask is unused), the choices it would have had there.
-            end_mask = self._precondition_mask(end["achieved_goal"]) if game_over else next_mask
+            end_mask = self._precondition_mask(end[keys.ACHIEVED_GOAL]) if game_over else next_mask
             truncated = bool(info.get("TimeLimit.truncated", False)) or bool(
-                game_over and game.get("truncated", False)
+                game is not None and game.get("truncated", False)
             )
             self.meta_replay_buffer.add(
                 {key: value[None] for key, value in start.items()},
@@ -658,17 +596,7 @@ class HDQN(DQN):
         losses = []
         for _ in range(gradient_steps):
             data = buffer.sample(self.meta_batch_size)
-            assert isinstance(data.observations, dict) and isinstance(data.next_observations, dict)
-            obs = {key: data.observations[key] for key in META_KEYS}
-            next_obs = {key: data.next_observations[key] for key in META_KEYS}
-            next_mask = data.next_observations[MASK_KEY] > 0.5
-            with th.no_grad():
-                next_q = self.meta_q_net_target(next_obs).masked_fill(~next_mask, -th.inf)
-                next_best = next_q.max(dim=1).values
-                next_best = th.where(th.isfinite(next_best), next_best, 0.0).reshape(-1, 1)
-                target = data.rewards + (1 - data.dones) * self.meta_gamma * next_best
-            current = th.gather(self.meta_q_net(obs), dim=1, index=data.actions.long())
-            loss = F.smooth_l1_loss(current, target)
+            loss = meta_td_loss(self.meta_q_net, self.meta_q_net_target, data, self.meta_gamma)
             losses.append(loss.item())
             self.meta_policy.optimizer.zero_grad()
             loss.backward()
@@ -709,7 +637,7 @@ class HDQN(DQN):
         :param path: where the controller's buffer goes, as for SB3's DQN.
         """
         super().save_replay_buffer(path)
-        meta_path = _meta_buffer_path(path)
+        meta_path = meta_buffer_path(path)
         if meta_path is not None:
             save_to_pkl(meta_path, self.meta_replay_buffer, self.verbose)
 
@@ -722,7 +650,7 @@ class HDQN(DQN):
         :param truncate_last_traj: as for SB3's DQN (HerReplayBuffer only).
         """
         super().load_replay_buffer(path, truncate_last_traj)
-        meta_path = _meta_buffer_path(path)
+        meta_path = meta_buffer_path(path)
         if meta_path is not None and meta_path.is_file():
             buffer = load_from_pkl(meta_path, self.verbose)
             if not isinstance(buffer, DictReplayBuffer):
@@ -742,13 +670,3 @@ class HDQN(DQN):
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         state_dicts, tensors = super()._get_torch_save_params()
         return [*state_dicts, "meta_policy", "meta_policy.optimizer"], tensors
-
-
-def _meta_buffer_path(path: str | Path | io.BufferedIOBase) -> Path | None:
-    """``buffer.pkl`` -> ``buffer_meta.pkl`` (SB3 adds ``.pkl`` to a bare name too)."""
-    if not isinstance(path, str | Path):
-        return None
-    path = Path(path)
-    if path.suffix == "":
-        path = Path(f"{path}.pkl")
-    return path.with_name(f"{path.stem}_meta.pkl")

@@ -87,7 +87,9 @@ class GoalStateExtractor(BaseFeaturesExtractor):
     ) -> None:
         check_goal_space(observation_space)
         base_space = observation_space["observation"]
-        goal_dim = int(observation_space["desired_goal"].shape[0])
+        goal_shape = observation_space["desired_goal"].shape
+        assert goal_shape is not None  # check_goal_space: a vector
+        goal_dim = int(goal_shape[0])
         self.is_image = is_image_space(base_space, normalized_image=normalized_image)
         base_dim = cnn_output_dim if self.is_image else get_flattened_obs_dim(base_space)
         super().__init__(observation_space, features_dim=base_dim + 2 * goal_dim)

@@ -1,5 +1,6 @@
 """PDDL in, plans out. This layer knows nothing of gymnasium or torch."""
 
+from sb3_prl.planning.base import Planner
 from sb3_prl.planning.errors import (
     PDDLError,
     PlannerCrashedError,
@@ -11,7 +12,7 @@ from sb3_prl.planning.errors import (
 )
 from sb3_prl.planning.fast_downward import FastDownwardPlanner, find_fast_downward
 from sb3_prl.planning.plan import GroundAction, Plan, State
-from sb3_prl.planning.planners import Planner, PyperplanPlanner, make_planner
+from sb3_prl.planning.planners import PyperplanPlanner, make_planner
 from sb3_prl.planning.task import GroundedTask, normalize_fact, parse_problem
 from sb3_prl.planning.tracker import PlanStatus, PlanTracker
 

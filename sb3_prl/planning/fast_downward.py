@@ -15,13 +15,13 @@ import sys
 import tempfile
 from pathlib import Path
 
+from sb3_prl.planning.base import Planner
 from sb3_prl.planning.errors import (
     PlannerCrashedError,
     PlannerNotFoundError,
     PlannerTimeoutError,
 )
 from sb3_prl.planning.plan import Plan, State
-from sb3_prl.planning.planners import Planner
 from sb3_prl.planning.task import GroundedTask, normalize_fact
 
 INSTALL_HINT = (

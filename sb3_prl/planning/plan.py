@@ -30,6 +30,7 @@ class GroundAction:
     cost: float = 1.0
 
     def applicable(self, state: State) -> bool:
+        """Whether every precondition holds in ``state``."""
         return self.preconditions <= state
 
     def apply(self, state: State) -> State:
@@ -62,10 +63,12 @@ class Plan:
 
     @property
     def cost(self) -> float:
+        """The sum of the actions' costs (the plan's length for unit costs)."""
         return float(sum(action.cost for action in self.actions))
 
     @property
     def final_state(self) -> State:
+        """The state the plan predicts once all its actions are done."""
         return self.states[-1]
 
     def suffix(self, start: int) -> Plan:
@@ -73,6 +76,7 @@ class Plan:
         return Plan(self.states[start], self.actions[start:])
 
     def names(self) -> list[str]:
+        """The actions' names in order, e.g. ``["(move c1-1 c1-2)", "(pickup c1-2)"]``."""
         return [action.name for action in self.actions]
 
     def __len__(self) -> int:
@@ -86,4 +90,8 @@ class Plan:
 
     @classmethod
     def from_actions(cls, initial_state: State, actions: Sequence[GroundAction]) -> Plan:
+        """A plan from any sequence of actions and any set of facts.
+
+        :raises ValueError: if an action is not applicable where the plan reaches it.
+        """
         return cls(frozenset(initial_state), tuple(actions))

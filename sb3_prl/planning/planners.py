@@ -1,33 +1,26 @@
-"""Planners: the in-process pyperplan planner and the planner interface.
+"""The in-process pyperplan planner, and :func:`make_planner`, which picks a planner by name.
 
-A planner turns (grounded task, symbolic state) into a :class:`Plan`, or ``None`` when
-the goal is unreachable from that state. Both planners return the same type, so the
-wrapper never knows which one it is talking to.
+The interface, :class:`~sb3_prl.planning.base.Planner`, lives in ``base.py`` (re-exported
+here), so that this module and ``fast_downward.py`` both build on it without importing
+each other.
 """
 
 from __future__ import annotations
 
 import weakref
-from abc import ABC, abstractmethod
 from typing import Any
 
 from pyperplan.planner import HEURISTICS, SEARCHES
 
+from sb3_prl.planning.base import Planner
+from sb3_prl.planning.fast_downward import FastDownwardPlanner
 from sb3_prl.planning.plan import Plan, State
 from sb3_prl.planning.task import GroundedTask
 
+__all__ = ["Planner", "PyperplanPlanner", "make_planner"]
+
 # Searches that take no heuristic: pyperplan calls them with the task alone.
 _BLIND_SEARCHES = {"bfs", "ids", "sat"}
-
-
-class Planner(ABC):
-    """Finds a plan from a state of a grounded task."""
-
-    name: str = "planner"
-
-    @abstractmethod
-    def solve(self, task: GroundedTask, state: State) -> Plan | None:
-        """A plan from ``state`` to the task's goal, or ``None`` if there is none."""
 
 
 class PyperplanPlanner(Planner):
@@ -99,7 +92,5 @@ def make_planner(planner: str | Planner, **kwargs: Any) -> Planner:
     if planner == "pyperplan":
         return PyperplanPlanner(**kwargs)
     if planner in ("fast-downward", "fast_downward", "fd"):
-        from sb3_prl.planning.fast_downward import FastDownwardPlanner  # it subclasses Planner
-
         return FastDownwardPlanner(**kwargs)
     raise ValueError(f"unknown planner {planner!r}: use 'pyperplan', 'fast-downward' or a Planner")

@@ -24,6 +24,10 @@ from sb3_prl.planning.errors import PDDLError, UnknownFactError
 from sb3_prl.planning.plan import GroundAction, State
 
 _PARSE_ERRORS = (ParseError, SemanticError, ValueError, KeyError, AttributeError, StopIteration)
+# What pyperplan's grounding raises on a task it cannot ground (it has no error type of
+# its own): lookups and attribute accesses that fail on an odd type hierarchy, and its
+# asserts. Anything else is a bug, and is left to surface as one.
+_GROUNDING_ERRORS = (KeyError, AttributeError, TypeError, ValueError, AssertionError, re.error)
 _KEYWORDS = {
     "requirements",
     "types",
@@ -45,7 +49,17 @@ _QUOTED = re.compile(r"(?:got|token|keyword[^:]*:|type|predicate)\s*:?\s*'?([\w?
 
 
 def normalize_fact(atom: str) -> str:
-    """Spell a fact the way pyperplan does: ``"At  C3-4"`` -> ``"(at c3-4)"``."""
+    """Spell a fact or a ground action's name the way pyperplan does.
+
+    The one normaliser of names in the package: atoms, subgoal names given to the
+    wrapper or to HDQN, and a planner's output all go through it, so that case and
+    spacing never matter.
+
+    >>> normalize_fact("At  C3-4")
+    '(at c3-4)'
+    >>> normalize_fact("(Move c1-5  c1-4)")
+    '(move c1-5 c1-4)'
+    """
     words = atom.strip().strip("()").lower().split()
     return "(" + " ".join(words) + ")"
 
@@ -93,8 +107,8 @@ def _unclosed_block(text: str) -> tuple[int, str] | None:
                 if parent and parent[0] not in (":action", ":durative-action", ":derived"):
                     return _described(stack[-1], token, number)
     if stack:
-        line, head = stack[-1]
-        return line, f"the ({' '.join(head)} block that opens on line {line} is never closed"
+        opened, words = stack[-1]
+        return opened, f"the ({' '.join(words)} block that opens on line {opened} is never closed"
     return None
 
 
@@ -224,7 +238,7 @@ class GroundedTask:
             # Irrelevant operators are kept: the wrapper compares observed states with the
             # plan's predictions, so every effect must be modelled, relevant or not.
             task = grounding.ground(self.problem, remove_irrelevant_operators=False)
-        except Exception as error:  # pyperplan raises bare exceptions on bad types
+        except _GROUNDING_ERRORS as error:
             raise PDDLError(self.problem_file, f"grounding failed: {error}") from error
         self.facts: tuple[str, ...] = tuple(sorted(task.facts))
         self.fact_index = {fact: i for i, fact in enumerate(self.facts)}
@@ -250,7 +264,16 @@ class GroundedTask:
         return Task(self.name, set(self.facts), frozenset(state), self.goal, self.operators)
 
     def goal_reached(self, state: State) -> bool:
+        """Whether every goal fact holds in ``state``."""
         return self.goal <= state
+
+    def find_action(self, name: str) -> GroundAction | None:
+        """The ground action called ``name``, in any case and spacing, or None.
+
+        ``"Move c1-5  c1-4"``, ``"(move c1-5 c1-4)"`` and ``"(MOVE C1-5 C1-4)"`` name one
+        action (see :func:`normalize_fact`).
+        """
+        return self.action_by_key.get(normalize_fact(name))
 
     def state(self, atoms: Iterable[str]) -> State:
         """The symbolic state W(s) from the atoms a user's ``atoms()`` returned.

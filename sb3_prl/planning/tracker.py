@@ -10,8 +10,8 @@ from __future__ import annotations
 from collections import OrderedDict
 from enum import Enum
 
+from sb3_prl.planning.base import Planner
 from sb3_prl.planning.plan import GroundAction, Plan, State
-from sb3_prl.planning.planners import Planner
 from sb3_prl.planning.task import GroundedTask
 
 
@@ -58,12 +58,14 @@ class PlanTracker:
 
     @property
     def next_action(self) -> GroundAction | None:
+        """The plan's action to do now; None without a plan or at its end."""
         if self.plan is None or self.index >= len(self.plan):
             return None
         return self.plan.actions[self.index]
 
     @property
     def remaining(self) -> tuple[GroundAction, ...]:
+        """The plan's actions from :attr:`next_action` on."""
         return () if self.plan is None else self.plan.actions[self.index :]
 
     @property
@@ -135,4 +137,5 @@ class PlanTracker:
 
     @property
     def cache_len(self) -> int:
+        """How many states the plan cache holds now."""
         return len(self._cache)

@@ -13,14 +13,22 @@ the same sizes and on larger grids (8x8, 16x16):
 All three see the same observation, features of the egocentric 7x7 view that read the
 same at every distance and on every grid
 (:class:`sb3_prl.envs.minigrid_base.EgocentricFeatures`); PRL's symbolic places have one
-size on every grid too, so one network runs on every test set unchanged.
-``sb3-prl generalize`` is a thin shell over :func:`run_generalization`; every record of
-the result names the command that made it.
+size on every grid too, so one network runs on every test set unchanged. Every game is
+played by the package's one game loop, :func:`sb3_prl.evaluation.evaluate_games`.
+
+An experiment, not part of the library: run it from a source checkout, either way::
+
+    python benchmarks/generalize.py --steps 100000      # writes benchmarks/results/
+    sb3-prl generalize --steps 100000                   # the same, through the CLI
+
+Every record of the result names the command that made it.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -33,7 +41,9 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import DummyVecEnv
 
+from sb3_prl.common.contract import SubgoalChooser
 from sb3_prl.evaluation import evaluate_games
+from sb3_prl.hdqn import HDQN
 
 METHODS = ("prl-dqn", "dqn", "hdqn")
 
@@ -92,15 +102,6 @@ def parse_seed_range(text: str) -> tuple[int, int]:
     return first, last + 1
 
 
-def hdqn_available() -> bool:
-    """Whether ``from sb3_prl.hdqn import HDQN`` works (the h-DQN rows need it)."""
-    try:
-        from sb3_prl.hdqn import HDQN  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 def _prl_env(size: int, config: GeneralizeConfig, seeds: Sequence[int] | None) -> gym.Env:
     from sb3_prl.envs.minigrid_doorkey import make_doorkey_prl_env
 
@@ -124,11 +125,13 @@ def train_method(method: str, config: GeneralizeConfig) -> tuple[BaseAlgorithm, 
     """Train ``method`` on the training layouts (one env per training size, side by side)."""
     make = ENV_MAKERS[method]
     seeds = range(*config.train_seeds)
-    venv = DummyVecEnv([lambda size=size: make(size, config, seeds) for size in config.train_sizes])
+
+    def env_of(size: int) -> Callable[[], gym.Env]:
+        return lambda: make(size, config, seeds)
+
+    venv = DummyVecEnv([env_of(size) for size in config.train_sizes])
     params = {**config.hyperparams, "gamma": GAMMAS[method]}
     if method == "hdqn":
-        from sb3_prl.hdqn import HDQN
-
         model: BaseAlgorithm = HDQN("MultiInputPolicy", venv, seed=config.seed, **params)
     else:
         policy = "MlpPolicy" if method == "dqn" else "MultiInputPolicy"
@@ -171,47 +174,17 @@ def evaluate_method(
     """Play the test seeds of ``size`` once each: success rate, reward, game length."""
     env = ENV_MAKERS[method](size, config, None)
     first, stop = config.test_seeds
-    policy = EpsilonGreedy(model, epsilon, int(env.action_space.n), seed=first)  # type: ignore[attr-defined]
-    if method == "hdqn":
-        result = _evaluate_hdqn(model, policy, env, stop - first, first)
-    else:
-        games = evaluate_games(policy, env, stop - first, seed=first)  # type: ignore[arg-type]
-        result = {
-            "success_rate": games.success_rate,
-            "mean_reward": games.mean_reward,
-            "mean_length": games.mean_length,
-        }
+    assert isinstance(env.action_space, gym.spaces.Discrete)
+    policy = EpsilonGreedy(model, epsilon, int(env.action_space.n), seed=first)
+    # h-DQN plays with both levels: its meta-controller (greedy) picks every subgoal,
+    # the controller acts as ``policy`` says.
+    meta = model if method == "hdqn" and isinstance(model, SubgoalChooser) else None
+    games = evaluate_games(policy, env, stop - first, seed=first, meta=meta)
     env.close()
-    return result
-
-
-def _evaluate_hdqn(
-    model: Any, policy: EpsilonGreedy, env: gym.Env, n_games: int, seed: int
-) -> dict[str, float]:
-    """Whole games with both of h-DQN's levels: the meta-controller (greedy) picks every
-    subgoal, the controller acts as ``policy`` says."""
-    rewards, lengths, successes = [], [], []
-    for game in range(n_games):
-        obs, _ = env.reset(seed=seed + game)
-        obs, _ = model.set_subgoal(env, obs, deterministic=True)
-        total, length = 0.0, 0
-        while True:
-            action, _ = policy.predict(obs)
-            obs, _, terminated, truncated, info = env.step(action)
-            total += float(info.get("extrinsic_reward", 0.0))
-            length += 1
-            if "game_episode" in info:
-                successes.append(bool(info.get("is_success", False)))
-                break
-            if terminated or truncated:
-                obs, _ = env.reset()
-                obs, _ = model.set_subgoal(env, obs, deterministic=True)
-        rewards.append(total)
-        lengths.append(length)
     return {
-        "success_rate": float(np.mean(successes)),
-        "mean_reward": float(np.mean(rewards)),
-        "mean_length": float(np.mean(lengths)),
+        "success_rate": games.success_rate,
+        "mean_reward": games.mean_reward,
+        "mean_length": games.mean_length,
     }
 
 
@@ -223,9 +196,6 @@ def run_generalization(
     :return: one record per method x test set (the train set is the config's one).
     """
     methods = list(config.methods)
-    if "hdqn" in methods and not hdqn_available():
-        log("h-DQN is not available (from sb3_prl.hdqn import HDQN fails): no hdqn rows")
-        methods.remove("hdqn")
     unknown = set(methods) - set(METHODS)
     if unknown:
         raise ValueError(f"unknown methods {sorted(unknown)}; choose from {METHODS}")
@@ -318,38 +288,60 @@ def plot_results(records: list[dict[str, Any]], out: Path) -> None:
     plt.close(fig)
 
 
-def measure_reset_cost(
-    env_id: str = "MiniGrid-KeyCorridorS3R3-v0", layouts: int = 50, repeats: int = 3
-) -> dict[str, float]:
-    """What the layout as input costs at reset, in microseconds per game reset.
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="generalize",
+        description="train on small DoorKey layouts, test zero-shot on unseen/larger ones",
+    )
+    parser.add_argument("--steps", type=int, default=100_000, help="agent steps per method")
+    parser.add_argument("--methods", default="prl-dqn,dqn,hdqn", help="comma-separated")
+    parser.add_argument("--train-sizes", default="5,6", help="DoorKey sizes, comma-separated")
+    parser.add_argument("--train-seeds", default="0-199", help="layout seeds, inclusive")
+    parser.add_argument("--test-sizes", default="5,6,8,16")
+    parser.add_argument("--test-seeds", default="1000-1099", help="one game per seed")
+    parser.add_argument("--seed", type=int, default=0, help="training seed")
+    parser.add_argument(
+        "--epsilon", type=float, default=0.05, help="random actions in tests (0: greedy)"
+    )
+    parser.add_argument("--out", default="benchmarks/results/generalization.json")
+    parser.add_argument("--plot", default="benchmarks/results/generalization.png")
+    parser.add_argument("--no-plot", action="store_true")
+    return parser
 
-    ``base``: MiniGrid's own reset; ``grounding``: a PRL reset that meets a new layout
-    (problem text, parse, ground, first plan); ``cached``: a PRL reset of a layout seen
-    before (problem text, cache hit, plan from the task's plan cache). KeyCorridor,
-    whose problem changes with every layout, by default.
-    """
-    from sb3_prl.envs.minigrid_base import make_base_env
-    from sb3_prl.envs.minigrid_keycorridor import make_keycorridor_prl_env
 
-    def per_reset(env: gym.Env, seeds: Sequence[int]) -> float:
-        start = time.perf_counter()
-        for seed in seeds:
-            env.reset(seed=seed)
-        return (time.perf_counter() - start) / len(seeds) * 1e6
+def main(argv: Sequence[str] | None = None, prog: str = "python benchmarks/generalize.py") -> int:
+    """Run the study from command-line arguments; ``prog`` starts the recorded command."""
+    import torch
 
-    seeds = list(range(layouts))
-    base = make_base_env(env_id)
-    prl = make_keycorridor_prl_env(env_id, task_cache_size=layouts)
-    base.reset(seed=layouts)  # warm up (imports, first allocations) outside the timing
-    base_us = min(per_reset(base, seeds) for _ in range(repeats))
-    grounding_us = per_reset(prl, seeds)
-    groundings = prl.groundings  # type: ignore[attr-defined]
-    cached_us = min(per_reset(prl, seeds) for _ in range(repeats))
-    return {
-        "base_us": round(base_us, 1),
-        "grounding_us": round(grounding_us, 1),
-        "cached_us": round(cached_us, 1),
-        "layouts": float(layouts),
-        "groundings": float(groundings),
-        "regroundings_when_cached": float(prl.groundings - groundings),  # type: ignore[attr-defined]
-    }
+    args = _parser().parse_args(argv)
+    torch.set_num_threads(1)  # small networks: one thread is faster than contended cores
+
+    def sizes(text: str) -> tuple[int, ...]:
+        return tuple(int(part) for part in text.split(",") if part)
+
+    config = GeneralizeConfig(
+        train_sizes=sizes(args.train_sizes),
+        train_seeds=parse_seed_range(args.train_seeds),
+        test_sizes=sizes(args.test_sizes),
+        test_seeds=parse_seed_range(args.test_seeds),
+        methods=tuple(m for m in args.methods.split(",") if m),
+        steps=args.steps,
+        seed=args.seed,
+        epsilon=args.epsilon,
+        out=args.out,
+        plot=None if args.no_plot else args.plot,
+        command=(
+            f"{prog} --steps {args.steps} --methods {args.methods} "
+            f"--train-sizes {args.train_sizes} --train-seeds {args.train_seeds} "
+            f"--test-sizes {args.test_sizes} --test-seeds {args.test_seeds} --seed {args.seed} "
+            f"--epsilon {args.epsilon}"
+        ),
+    )
+    records = run_generalization(config)
+    print(format_table(records))
+    print(f"wrote {config.out}" + (f" and {config.plot}" if config.plot else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

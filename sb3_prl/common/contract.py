@@ -1,0 +1,165 @@
+"""The contract between a PRL env and whatever reads it: one place, no string literals.
+
+:class:`~sb3_prl.wrapper.PlannerGuidedWrapper` writes these keys into every step's
+``info``; HDQN, PRLDQN, the callbacks, the curriculum, the replay buffers and the game
+loop of :func:`~sb3_prl.evaluation.evaluate_games` read them, by these names:
+
+=====================  ==============================================================
+key                    value
+=====================  ==============================================================
+``extrinsic_reward``   the base env's own reward of this step
+``subgoal``            the name of the subgoal being attempted, e.g. ``(pickup c1-2)``
+``subgoal_outcome``    a :class:`SubgoalOutcome` value where an attempt (or the game)
+                       ended this step, else None
+``subgoal_achieved``   the subgoal holds now
+``deviation``          the symbolic state changed into anything but the subgoal
+``subgoal_timeout``    the attempt ran out of steps
+``subgoal_steps``      steps into the attempt
+``is_success``         the planning goal holds
+``plan``               the names of the plan's remaining actions
+``plan_status``        a :class:`~sb3_prl.planning.PlanStatus` value
+``game_episode``       only on a game's last step: a :class:`GameEpisode`
+=====================  ==============================================================
+
+Values are plain ``str``/``float``/``bool`` (an outcome is its enum's *value*), so infos
+pickle, copy and dump to JSON or YAML as they always did.
+
+>>> info = {SUBGOAL_OUTCOME: "achieved", SUBGOAL: "(pickup c1-2)"}
+>>> attempt_outcome(info) is SubgoalOutcome.ACHIEVED
+True
+>>> attempt_outcome({SUBGOAL_OUTCOME: "game_over"}) is None
+True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from enum import Enum
+from typing import Any, Final, Protocol, TypedDict, runtime_checkable
+
+# ------------------------------------------------------------------ info keys
+EXTRINSIC_REWARD: Final = "extrinsic_reward"
+SUBGOAL: Final = "subgoal"
+SUBGOAL_OUTCOME: Final = "subgoal_outcome"
+SUBGOAL_ACHIEVED: Final = "subgoal_achieved"
+DEVIATION: Final = "deviation"
+SUBGOAL_TIMEOUT: Final = "subgoal_timeout"
+SUBGOAL_STEPS: Final = "subgoal_steps"
+IS_SUCCESS: Final = "is_success"
+PLAN: Final = "plan"
+PLAN_STATUS: Final = "plan_status"
+GAME_EPISODE: Final = "game_episode"
+# Only with PlannerGuidedWrapper(hindsight=True), on a deviation that was another valid step.
+HINDSIGHT_GOALS: Final = "hindsight_goals"
+HINDSIGHT_REWARDS: Final = "hindsight_rewards"
+
+# ------------------------------------------------------------------ observation keys
+OBSERVATION: Final = "observation"
+ACHIEVED_GOAL: Final = "achieved_goal"
+DESIRED_GOAL: Final = "desired_goal"
+GOAL_KEYS: Final = (OBSERVATION, ACHIEVED_GOAL, DESIRED_GOAL)
+
+
+class SubgoalOutcome(str, Enum):
+    """How a step ended the subgoal attempt it was part of (``info["subgoal_outcome"]``)."""
+
+    ACHIEVED = "achieved"  # the subgoal holds: the intrinsic reward is paid
+    DEVIATED = "deviated"  # the symbolic state changed into something else: a failure
+    TIMEOUT = "timeout"  # the attempt ran out of steps
+    GAME_OVER = "game_over"  # the game ended while the attempt was still undecided
+
+    @property
+    def ends_attempt(self) -> bool:
+        """Whether this outcome counts as an attempt at the subgoal (game over does not)."""
+        return self is not SubgoalOutcome.GAME_OVER
+
+    def __str__(self) -> str:
+        return self.value
+
+
+ATTEMPT_OUTCOMES: Final = (SubgoalOutcome.ACHIEVED, SubgoalOutcome.DEVIATED, SubgoalOutcome.TIMEOUT)
+"""The outcomes that count as one attempt at a subgoal (a tuple: compare, do not hash:
+an ``str`` Enum member hashes by its name, not its value)."""
+
+
+def attempt_outcome(info: Mapping[str, Any]) -> SubgoalOutcome | None:
+    """The outcome of the subgoal attempt this step ended, or None if it ended none.
+
+    :raises ValueError: on an outcome that is not a :class:`SubgoalOutcome` value.
+    """
+    value = info.get(SUBGOAL_OUTCOME)
+    if value is None:
+        return None
+    outcome = SubgoalOutcome(value)
+    return outcome if outcome.ends_attempt else None
+
+
+class _GameEpisodeExtras(TypedDict, total=False):
+    restores: int  # SubgoalCurriculum: snapshot restores during the game
+
+
+class GameEpisode(_GameEpisodeExtras):
+    """``info["game_episode"]``, on the last step of a game (not of a controller episode)."""
+
+    r: float  # the game's extrinsic return
+    l: int  # noqa: E741  (Monitor's name) the game's length in agent steps
+    is_success: bool  # the planning goal held at its end
+    truncated: bool  # the base env's time limit (or max_game_steps) ended it
+    plan_length: int  # the plan's length at the game's start
+    replans: int  # plans made after the first one
+
+
+# ------------------------------------------------------------------ who may call what
+@runtime_checkable
+class Predictor(Protocol):
+    """Anything that acts: an SB3 model, or a policy wrapped around one."""
+
+    def predict(self, observation: Any, *, deterministic: bool = ...) -> tuple[Any, Any]:
+        """An action (or a batch) for ``observation``, and a recurrent state."""
+        ...
+
+
+@runtime_checkable
+class SubgoalChooser(Protocol):
+    """A learned meta-controller (HDQN): it chooses every subgoal of a single env itself.
+
+    A game loop calls :meth:`choose_subgoal` after every ``reset()`` of a PRL env.
+    """
+
+    def choose_subgoal(
+        self, env: Any, observation: dict[str, Any], deterministic: bool = True
+    ) -> tuple[dict[str, Any], str]:
+        """Set the subgoal of ``env``; return the observation with it, and its name."""
+        ...
+
+
+@runtime_checkable
+class SubgoalEnv(Protocol):
+    """What an algorithm may read or call on a PRL env, also through a VecEnv's
+    ``get_attr``/``env_method`` (the names in :data:`SUBGOAL_ENV_MEMBERS`)."""
+
+    task: Any  # the GroundedTask being planned on
+    subgoal: Any  # the current Subgoal (its .name is info["subgoal"])
+    end_on_subgoal: bool
+    reward_mode: str
+
+    def set_subgoal(self, subgoal: Any) -> dict[str, Any]:
+        """Replace the planner's subgoal right after ``reset()``; the new observation."""
+        ...
+
+    def candidate_subgoals(self) -> list[str]:
+        """The applicable actions that start some optimal plan."""
+        ...
+
+
+SUBGOAL_ENV_MEMBERS: Final = (
+    "task",
+    "subgoal",
+    "end_on_subgoal",
+    "reward_mode",
+    "set_subgoal",
+    "candidate_subgoals",
+)
+"""The members of :class:`SubgoalEnv`, as VecEnv methods want them: by name."""
+SET_SUBGOAL: Final = "set_subgoal"
+CANDIDATE_SUBGOALS: Final = "candidate_subgoals"

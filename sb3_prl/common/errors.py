@@ -1,0 +1,12 @@
+"""The errors that mean "what you gave cannot be used", as opposed to a bug.
+
+The ``sb3-prl`` command prints these (and the planning layer's
+:class:`~sb3_prl.planning.PlanningError`, missing files and unknown gymnasium ids) as one
+line and exits with status 2; anything else is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+
+class ConfigError(ValueError):
+    """A config, hyperparameter, env kwarg, command-line value or file that cannot be used."""
