@@ -280,6 +280,106 @@ def test_pixel_regions_may_require_an_object_unseen() -> None:
     assert detector.atoms(haunted) == ["(at low)"]  # the skull shows: the place is held
 
 
+def test_max_pixels_tells_a_sparse_sprite_from_the_whole_one() -> None:
+    """A death animation that dissolves the sprite into dots: the same colour, fewer pixels."""
+    detector = PixelDetector(
+        {
+            "player": ColourObject(RED),
+            "dissolved": ColourObject(RED, within="player", margin=0, max_pixels=8),
+        }
+    )
+    whole = square(blank(), 50, 50, RED, size=4)  # 16 pixels
+    dots = blank()
+    dots[50:54:3, 50:54:3] = RED  # the same 4x4 box, 4 pixels lit
+    assert detector.find(whole)["dissolved"] is None
+    assert detector.find(dots)["dissolved"] == detector.find(dots)["player"]
+    with pytest.raises(ValueError, match=r"object 'dots'.*max_pixels 2.*min_pixels 4"):
+        PixelDetector({"dots": ColourObject(RED, min_pixels=4, max_pixels=2)})
+
+
+def test_count_reads_a_row_of_icons() -> None:
+    """Lives drawn as identical icons: their number is in the pixel count, not a position."""
+    detector = PixelDetector(
+        {"player": ColourObject(RED), "lives": ColourObject(BLUE, window=(0, 0, 60, 10))}
+    )
+    hud = blank()
+    for life in range(3):
+        square(hud, 4 + 10 * life, 2, BLUE, size=2)
+    assert detector.count(hud, "lives") == 3 * 4
+    assert detector.count(hud, "player") == 0  # no window given: the whole frame
+    with pytest.raises(ValueError, match=r"count: 'ghost'"):
+        detector.count(hud, "ghost")
+
+
+def test_within_object_cannot_be_counted() -> None:
+    detector = PixelDetector(
+        {"player": ColourObject(RED), "face": ColourObject(BLUE, within="player")}
+    )
+    with pytest.raises(ValueError, match=r"count: 'face' is not an object with a fixed window"):
+        detector.count(blank(), "face")
+
+
+def test_region_of_is_geometry_only() -> None:
+    tracker = PlaceTracker(
+        [Region("(at low)", (0, 0, 10, 10), require={"alive": {1}})],
+        bounds=(0, 0, 255, 255),
+        known_values={"alive"},
+    )
+    assert tracker.region_of("player", (5, 5)) == "(at low)"
+    assert tracker.region_of("player", (5, 11)) is None
+    assert tracker.region_of("skull", (5, 5)) is None
+    assert tracker.get_state() == {}  # nothing remembered
+
+
+def lead_detector(**kwargs) -> PixelDetector:
+    return PixelDetector(
+        {"player": ColourObject(RED, to_ram=TO_RAM)},
+        regions=[Region("(at left)", (0, 0, 49, 200)), Region("(at right)", (50, 0, 99, 200))],
+        lead=0.25,
+        **kwargs,
+    )
+
+
+def test_lead_moves_positions_ahead_of_the_screen() -> None:
+    """A screen drawn a frame before the RAM is read: at frameskip 4 the object is a
+    quarter of its last step's motion further on; a jump (a respawn) is not extrapolated."""
+    detector = lead_detector(max_lead_step=12)
+    detector.atoms(square(blank(), 38, 100, RED))  # x 39.5
+    assert detector.atoms(square(blank(), 47, 100, RED)) == ["(at right)"]  # 48.5 + 9 / 4
+    assert detector.positions["player"] == (50.75, 98.5)
+    detector.atoms(square(blank(), 10, 100, RED))  # a jump of 37.5: not extrapolated
+    assert detector.positions["player"] == (11.5, 98.5)
+    detector.reset()
+    assert detector.atoms(square(blank(), 47, 100, RED)) == ["(at left)"]  # no history
+
+
+def test_lead_never_carries_a_position_out_of_every_region() -> None:
+    """A landing or a stop ends the motion the last step shows: a position found in a
+    region stays in one."""
+    detector = PixelDetector(
+        {"player": ColourObject(RED, to_ram=TO_RAM)},
+        regions=[Region("(at floor)", (0, 96, 159, 100))],
+        lead=0.25,
+    )
+    detector.atoms(square(blank(), 20, 90, RED))  # y 108.5, falling...
+    assert detector.atoms(square(blank(), 24, 98, RED)) == ["(at floor)"]  # y 100.5 -> 98.5
+    assert detector.positions["player"] == (26.5, 98.5)
+    detector.atoms(square(blank(), 20, 90, RED))
+    assert detector.atoms(square(blank(), 24, 102, RED)) == ["(at floor)"]  # 96.5 -> 93.5: out
+    assert detector.positions["player"] == (26.5, 96.5)  # x led, y kept on the floor
+
+
+def test_pixel_state_round_trips_with_the_lead_history() -> None:
+    detector = lead_detector()
+    detector.atoms(square(blank(), 38, 100, RED))
+    state = detector.get_state()
+    assert state == {"places": {"player": "(at left)"}, "previous": {"player": (39.5, 98.5)}}
+    detector.atoms(square(blank(), 70, 100, RED))
+    detector.set_state(state)
+    assert detector.get_state() == state
+    assert detector.atoms(square(blank(), 47, 100, RED)) == ["(at right)"]  # led from 39.5
+
+
 @pytest.mark.parametrize("module", [ram_module, pixels_module])
 def test_docstring_examples_run(module) -> None:
     assert doctest.testmod(module).failed == 0

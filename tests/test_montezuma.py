@@ -21,12 +21,14 @@ pytest.importorskip("ale_py")
 from sb3_prl.domains import domain_files
 from sb3_prl.envs.montezuma import (
     ALIVE_STATUSES,
+    FATAL_FALL,
     PLACES,
     RAM_BYTES,
     MontezumaAtoms,
     make_montezuma_base_env,
     make_montezuma_env,
     make_pixel_detector,
+    make_ram_detector,
 )
 from sb3_prl.planning import GroundedTask, PyperplanPlanner
 
@@ -262,8 +264,11 @@ def test_a_lost_life_shows_as_dead_then_respawns_with_the_key(detector: str) -> 
     ]
 
 
-DOWN, LEFT = 5, 4
+RIGHT, LEFT, DOWN, UPRIGHTFIRE = 3, 4, 5, 14
 TO_LEFT_CONVEYOR = [DOWN] * 12  # down the middle ladder; the conveyor carries it left
+TO_LOWER_RIGHT_FLOOR = PATH["actions"][:45]  # the stored path, off the right ladder
+SKULL_DEATH = frozenset({0xC8, 0xDD})  # ram[30] while the skull's touch dissolves the player
+DETECTORS = ["ram", "pixels"]
 
 
 def ram_dead(ram: np.ndarray) -> bool:
@@ -273,7 +278,7 @@ def ram_dead(ram: np.ndarray) -> bool:
 
 @dataclass
 class Death:
-    """The atoms and RAM after each action of a fatal sequence, split at the death."""
+    """The atoms and RAM after reset (index 0) and after each action of a fatal sequence."""
 
     atoms: list[list[str]]
     ram: list[np.ndarray]
@@ -291,8 +296,12 @@ class Death:
         return self.dead.stop
 
 
-def die(detector: str, actions: list[int], then: int, steps: int = 12) -> Death:
-    """Play ``actions`` from a fresh game, then ``then`` until ``steps`` past the respawn."""
+def die(detector: str, actions: list[int], then: int = DOWN, steps: int = 12) -> Death:
+    """Play ``actions`` from a fresh game, then ``then`` until ``steps`` past the respawn.
+
+    ``then`` is DOWN by default: held through the death, it shows the respawn first on
+    the ladder below the start platform (RAM (77, 225)), in no rectangle, the hard case.
+    """
     env = base_env()
     env.reset(seed=PATH["seed"])
     ale = env.unwrapped.ale
@@ -311,56 +320,119 @@ def die(detector: str, actions: list[int], then: int, steps: int = 12) -> Death:
     return seen
 
 
-@pytest.mark.parametrize("detector", ["ram"])
-def test_a_fall_off_the_left_conveyor_respawns_at_the_start_platform(detector: str) -> None:
-    """The respawn is first seen on the ladder below the start platform (DOWN held), in
-    no rectangle: the place must be the start platform at once, not the place of the
-    death held until the climb down reaches the conveyors."""
-    seen = die(detector, TO_LEFT_CONVEYOR + [LEFT] * 8, then=DOWN)
+def assert_dead_then_respawned(seen: Death, where: str) -> None:
+    """Dead through the animation at the place of the death ``where``, which the fall or
+    the touch never changes; then at the start platform, alive, from the first living
+    frame, and there until the climb down reaches the conveyor level."""
     first_dead, respawn = seen.dead[0], seen.respawn
-    assert place(seen.atoms[first_dead - 1]) == "left-conveyor"
-    assert seen.ram[first_dead][RAM_BYTES["player_y"]] == 148  # the fall ends on the floor
-    assert seen.ram[respawn][RAM_BYTES["lives"]] == seen.ram[0][RAM_BYTES["lives"]] - 1
+    left = max((i for i in range(first_dead) if place(seen.atoms[i]) != where), default=-1) + 1
+    assert left < first_dead, f"never at {where} before the death"
+    for atoms in seen.atoms[left:first_dead]:
+        assert place(atoms) == where and "(alive)" in atoms  # no false place on the way
     for atoms in seen.atoms[first_dead:respawn]:
         assert "(dead)" in atoms and "(alive)" not in atoms
-        assert place(atoms) == "left-conveyor"  # the floor it fell to never counts
+        assert place(atoms) == where  # where the fall ends never counts
     ram = seen.ram[respawn]
+    assert ram[RAM_BYTES["lives"]] == seen.ram[0][RAM_BYTES["lives"]] - 1
     assert (ram[RAM_BYTES["player_x"]], ram[RAM_BYTES["player_y"]]) == (77, 225)
     assert set(seen.atoms[respawn]) == {"(at start-platform)", "(alive)", "(key-available)"}
-    # Down the ladder: the start platform until the conveyor level is reached.
     bottom = next(i for i in range(respawn, len(seen.ram)) if seen.ram[i][43] == 192)
     assert {place(a) for a in seen.atoms[respawn:bottom]} == {"start-platform"}
     assert place(seen.atoms[bottom]) == "middle-ladder-bottom"
 
 
-@pytest.mark.parametrize("detector", ["ram"])
-def test_a_snapshot_taken_mid_death_still_respawns_at_the_start_platform(detector: str) -> None:
-    """The atoms' state knows a death is under way: restored after the respawn has been
-    seen once, a snapshot from the animation must see it again."""
+@pytest.mark.parametrize(
+    "actions",
+    [
+        pytest.param([LEFT] * 8, id="left-edge"),  # lands on left-conveyor
+        pytest.param([RIGHT] * 8, id="right-edge"),  # lands on right-conveyor
+        # Jump onto the ledge right of the platform (x 100), walk back off it: the death
+        # begins on the last emulator frame of a step, so its first screen still shows the
+        # player in the air over right-conveyor, the HUD unchanged. Only the length of
+        # the fall (FATAL_FALL_STEPS) tells the pixel detector.
+        pytest.param([RIGHT, UPRIGHTFIRE] + [LEFT] * 8, id="back-off-the-right-ledge"),
+    ],
+)
+@pytest.mark.parametrize("detector", DETECTORS)
+def test_a_fall_off_the_start_platform_is_a_death_not_a_place(
+    detector: str, actions: list[int]
+) -> None:
+    """The fall lands on the conveyor level, in a place's rectangle, and kills. The
+    screen's first frame of the death shows the living player: the pixel detector must
+    read the lost hat, or the fall."""
+    seen = die(detector, actions)
+    assert seen.ram[seen.dead[0]][RAM_BYTES["player_y"]] == 192
+    assert_dead_then_respawned(seen, "start-platform")
+
+
+@pytest.mark.parametrize("detector", DETECTORS)
+def test_a_fall_off_the_left_conveyor_respawns_at_the_start_platform(detector: str) -> None:
+    """The place of the death is not the start platform, so a sticky place held through
+    the respawn (first seen on the ladder, in no rectangle) would be wrong for the whole
+    climb down."""
+    seen = die(detector, TO_LEFT_CONVEYOR + [LEFT] * 8)
+    assert seen.ram[seen.dead[0]][RAM_BYTES["player_y"]] == 148  # the fall ends on the floor
+    assert_dead_then_respawned(seen, "left-conveyor")
+
+
+@pytest.mark.parametrize("detector", DETECTORS)
+def test_touching_the_skull_is_a_death_at_the_place_of_the_touch(detector: str) -> None:
+    """Off the right ladder along the stored path, then left into the skull. Its death
+    sprite dissolves the player into a few dots: no face, the pixel detector counts them."""
+    seen = die(detector, TO_LOWER_RIGHT_FLOOR + [LEFT] * 10)
+    assert {int(seen.ram[i][RAM_BYTES["player_status"]]) for i in seen.dead} <= SKULL_DEATH
+    assert_dead_then_respawned(seen, "lower-right-floor")
+
+
+def test_a_fatal_fall_reaches_no_floor_but_the_rope() -> None:
+    """The frame before a fatal landing can be in a floor's rectangle (a fall of 2 a
+    frame, 8 a step); from ram[88] = FATAL_FALL on, only the rope can be reached."""
+    detector = make_ram_detector()
+    ram = np.zeros(128, dtype=np.uint8)
+    ram[[RAM_BYTES["room"], RAM_BYTES["player_status"]]] = 1, 0xA5
+    for x, y, atom in [(89, 193, "(at right-conveyor)"), (109, 200, "(at rope)")]:
+        ram[[RAM_BYTES["player_x"], RAM_BYTES["player_y"]]] = x, y
+        for falling, expected in [(FATAL_FALL - 1, atom), (FATAL_FALL, "(at rope)")]:
+            detector.reset()
+            detector.places.place_of("player", "(at rope)")
+            ram[RAM_BYTES["falling"]] = falling
+            assert detector.atoms(ram)[0] == expected, (x, y, falling)
+
+
+@pytest.mark.parametrize("when", ["falling", "dying"])
+@pytest.mark.parametrize("detector", DETECTORS)
+def test_a_snapshot_taken_in_a_fatal_fall_replays_the_same_atoms(detector: str, when: str) -> None:
+    """Restored (emulator, then atoms) into an instance that has already seen the death
+    and the respawn, a snapshot gives the same atoms again: the atoms' state holds all
+    they remember (a death under way, the hats last seen, the fall so far)."""
+    actions = TO_LEFT_CONVEYOR + [LEFT] * 8 + [DOWN] * 30
     env = base_env()
     env.reset(seed=PATH["seed"])
     ale = env.unwrapped.ale
     atoms = MontezumaAtoms(detector)
-    for action in TO_LEFT_CONVEYOR + [LEFT] * 8:
+    atoms(env)
+    snapshots, seen, dead = [], [], []
+    for action in actions:
         env.step(action)
-        atoms(env)
-    assert "(dead)" in atoms(env)
-    while ram_dead(ale.getRAM()):  # the last frame of the animation is the hard one
-        emulator, state = ale.cloneState(), atoms.get_state()
-        env.step(DOWN)
-        first = [atoms(env)]
-    for _ in range(6):  # DOWN held: the respawn is seen on the ladder, in no rectangle
-        env.step(DOWN)
-        first.append(atoms(env))
-    assert {"(at start-platform)", "(alive)"} <= set(first[0])
+        seen.append(atoms(env))
+        dead.append(ram_dead(ale.getRAM()))
+        snapshots.append((ale.cloneState(), atoms.get_state()))
+    first_dead = dead.index(True)
+    respawn = dead.index(False, first_dead)
+    assert set(seen[respawn]) == {"(at start-platform)", "(alive)", "(key-available)"}
+    # The step before the landing (the lost hat shows next); or the last frame of the
+    # animation (the respawn shows next).
+    start = first_dead - 1 if when == "falling" else respawn - 1
+    emulator, state = snapshots[start]
     ale.restoreState(emulator)
     atoms.set_state(state)
+    assert atoms.get_state() == state  # all of it put back, nothing of the later frames
     again = []
-    for _ in first:
-        env.step(DOWN)
+    for action in actions[start + 1 :]:
+        env.step(action)
         again.append(atoms(env))
     env.close()
-    assert again == first
+    assert again == seen[start + 1 :]
 
 
 def test_atoms_read_the_emulator_whatever_the_observation() -> None:

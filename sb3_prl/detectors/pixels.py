@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import cv2
 import numpy as np
@@ -54,6 +55,9 @@ class ColourObject:
     :param window: (col0, row0, col1, row1) in pixels, inclusive: where to look. Small
         windows are both faster and immune to the same colour elsewhere (the HUD).
     :param min_pixels: fewer matching pixels than this means "not seen".
+    :param max_pixels: more matching pixels than this means "not seen": with ``within``
+        the same colour as the object it looks in, a sparse version of a sprite (a death
+        animation that dissolves it) is told from the whole one by its pixel count.
     :param to_ram: calibration from the pixel bounding-box centre to RAM coordinates.
     :param within: instead of a fixed window, look only around an object listed earlier
         (its bounding box grown by ``margin`` pixels): a detail of a sprite, such as a
@@ -64,6 +68,7 @@ class ColourObject:
     upper: RGB | None = None
     window: Rect | None = None
     min_pixels: int = 1
+    max_pixels: int | None = None
     to_ram: PixelToRam = field(default_factory=PixelToRam)
     within: str | None = None
     margin: int = 2
@@ -81,6 +86,14 @@ class PixelDetector:
         that is no longer drawn.
     :param frame_shape: (height, width, 3) of the frames to expect.
     :param sticky: places stay the last known while the object is in no region.
+    :param lead: move each position found ahead by this fraction of its change since the
+        previous frame (0: off). An emulator draws a frame before it moves its objects, so
+        a screen read with the RAM shows them one emulator frame late: at frameskip 4,
+        a quarter of each agent step's motion, hence 0.25 there. A position found in a
+        region is never led out of every region (first the other axis is kept, then
+        both): a landing or a stop ends a motion that the last step cannot show.
+    :param max_lead_step: a change larger than this on either axis (RAM units: a
+        respawn, an object that reappears elsewhere) is not extrapolated.
 
     >>> detector = PixelDetector(
     ...     {"player": ColourObject((200, 72, 72))},
@@ -103,8 +116,14 @@ class PixelDetector:
         presence: Mapping[str, tuple[str, bool]] | None = None,
         frame_shape: tuple[int, int, int] = ATARI_FRAME,
         sticky: bool = True,
+        lead: float = 0.0,
+        max_lead_step: float = 12.0,
     ) -> None:
         self.frame_shape = tuple(frame_shape)
+        self.lead, self.max_lead_step = float(lead), float(max_lead_step)
+        self._previous: dict[str, Position | None] = {}  # found last frame, before the lead
+        self.positions: dict[str, Position | None] = {}
+        """The positions the regions saw in the last :meth:`atoms` call (lead included)."""
         height, width = self.frame_shape[:2]
         self._objects = []
         for name, spec in objects.items():
@@ -112,6 +131,11 @@ class PixelDetector:
             upper = _check_colour(name, spec.upper if spec.upper is not None else spec.lower)
             if (lower > upper).any():
                 raise ValueError(f"object {name!r}: lower {spec.lower} exceeds upper {spec.upper}")
+            if spec.max_pixels is not None and spec.max_pixels < spec.min_pixels:
+                raise ValueError(
+                    f"object {name!r}: max_pixels {spec.max_pixels} is below min_pixels "
+                    f"{spec.min_pixels}"
+                )
             if spec.within is not None and (
                 spec.window is not None or spec.within not in {o[0] for o in self._objects}
             ):
@@ -155,16 +179,35 @@ class PixelDetector:
                 rows = slice(r0, min(box[1] + box[3] + m, height))
             mask = cv2.inRange(frame[rows, cols], lower, upper)
             x, y, w, h = cv2.boundingRect(mask)
-            if w == 0 or (spec.min_pixels > 1 and cv2.countNonZero(mask) < spec.min_pixels):
+            if w == 0 or not self._enough(mask, spec):
                 found[name] = None
             else:
                 boxes[name] = (c0 + x, r0 + y, w, h)
                 found[name] = spec.to_ram(c0 + x + (w - 1) / 2, r0 + y + (h - 1) / 2)
         return found
 
+    @staticmethod
+    def _enough(mask: np.ndarray, spec: ColourObject) -> bool:
+        """Whether a non-empty mask has a pixel count in range (counted only when needed)."""
+        if spec.min_pixels <= 1 and spec.max_pixels is None:
+            return True
+        n = cv2.countNonZero(mask)
+        return n >= spec.min_pixels and (spec.max_pixels is None or n <= spec.max_pixels)
+
+    def count(self, frame: np.ndarray, name: str) -> int:
+        """How many pixels of object ``name``'s colour its window holds, e.g. to count a
+        row of identical icons (lives) whose position alone says nothing."""
+        entry = next((o for o in self._objects if o[0] == name), None)
+        if entry is None or entry[7].within is not None:
+            raise ValueError(f"count: {name!r} is not an object with a fixed window")
+        _, rows, cols, _, _, lower, upper, _ = entry
+        return cv2.countNonZero(cv2.inRange(frame[rows, cols], lower, upper))
+
     def atoms(self, frame: np.ndarray) -> list[str]:
         """Place atoms (sticky) followed by the presence atoms that hold."""
-        positions = self.find(frame)
+        found = self.find(frame)
+        positions = self._led(found) if self.lead else found
+        self._previous, self.positions = found, positions
         seen = {name: int(position is not None) for name, position in positions.items()}
         atoms = self.places.update(positions, seen)
         for atom, obj, seen in self._presence:
@@ -172,16 +215,40 @@ class PixelDetector:
                 atoms.append(atom)
         return atoms
 
+    def _led(self, found: dict[str, Position | None]) -> dict[str, Position | None]:
+        """``found`` moved ahead by ``lead`` times the change since the previous frame."""
+        led = dict(found)
+        for name, position in found.items():
+            before = self._previous.get(name)
+            if position is None or before is None:
+                continue
+            dx, dy = position[0] - before[0], position[1] - before[1]
+            if abs(dx) > self.max_lead_step or abs(dy) > self.max_lead_step:
+                continue
+            ahead = (position[0] + self.lead * dx, position[1] + self.lead * dy)
+            if self.places.region_of(name, position) is not None:
+                # The lead may move a position into a region, never out of every one: a
+                # landing or a stop ends a motion the last step's change knows nothing of.
+                for candidate in (ahead, (ahead[0], position[1]), position):
+                    if self.places.region_of(name, candidate) is not None:
+                        ahead = candidate
+                        break
+            led[name] = ahead
+        return led
+
     def reset(self) -> None:
-        """Forget the sticky places, e.g. when a new episode starts."""
+        """Forget the sticky places and the last positions, e.g. when a new episode starts."""
         self.places.reset()
+        self._previous, self.positions = {}, {}
 
-    def get_state(self) -> dict[str, str]:
-        """The sticky places (see :meth:`PlaceTracker.get_state`)."""
-        return self.places.get_state()
+    def get_state(self) -> dict[str, Any]:
+        """The sticky places (see :meth:`PlaceTracker.get_state`) and the positions found
+        last, which the next frame's lead extrapolates from."""
+        return {"places": self.places.get_state(), "previous": dict(self._previous)}
 
-    def set_state(self, state: dict[str, str]) -> None:
-        self.places.set_state(state)
+    def set_state(self, state: Mapping[str, Any]) -> None:
+        self.places.set_state(state["places"])
+        self._previous = dict(state["previous"])
 
 
 def _check_colour(name: str, colour: RGB) -> np.ndarray:

@@ -119,6 +119,15 @@ class PlaceTracker:
         """Set ``obj``'s sticky place to ``atom``, e.g. where a game puts a respawned player."""
         self._last[obj] = atom
 
+    def region_of(self, obj: str, position: Position) -> str | None:
+        """The atom of the first rectangle of ``obj`` that holds ``position``, requirements
+        aside: geometry only, nothing remembered."""
+        x, y = position
+        for x0, y0, x1, y1, atom, _ in self._by_obj.get(obj, ()):
+            if x0 <= x <= x1 and y0 <= y <= y1:
+                return atom
+        return None
+
     def update(
         self, positions: Mapping[str, Position | None], values: Mapping[str, int]
     ) -> list[str]:

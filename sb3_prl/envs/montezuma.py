@@ -14,11 +14,20 @@ player back to the start platform with whatever it held, as the game does. The f
 living frame after a death is set to :data:`RESPAWN_PLACE` outright: the game puts the
 player there, but with DOWN held it is already on the ladder below the platform (RAM
 (77, 225)) when first seen, outside every rectangle, where a sticky place would keep the
-place of the death for the whole climb down.
+place of the death for the whole climb down. A fall long enough to kill reaches no place
+either (but the rope, caught in mid-air): its last frame in the air can be in the
+rectangle of the floor it is about to die on.
+
+The pixel detector sees the same through the screen, which is drawn an emulator frame
+before the RAM is read: positions are led by a quarter of the last step's motion, a death
+is the death sprite or a hat lost from the HUD, and what the first frame of a death could
+not show is put right on the next (see :meth:`MontezumaAtoms._pixel_atoms`).
 """
 
 from __future__ import annotations
 
+import copy
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -41,6 +50,7 @@ RAM_BYTES: dict[str, int] = {
     "lives": 58,
     "inventory": 65,  # bit 0x02: the key
     "objects": 66,  # objects still in room 1: 0x01 key, 0x04 right door, 0x08 left door
+    "falling": 88,  # frames of falling so far: 0 on the ground, a ladder, the rope, a jump's arc
 }
 """Bytes of the 128-byte RAM that room 1 needs (checked by replaying a 400-point path)."""
 
@@ -48,41 +58,63 @@ ALIVE_STATUSES = frozenset({0x00, 0x2A, 0x3E, 0x52, 0x7B, 0x90, 0xA5})
 """ram[30] while alive: stand, run, ladder (2 frames), rope (2 frames), in the air.
 Seen dying: 0xBA/0xC9 (fall), 0xC8/0xDD (skull); any other value holds the place too."""
 
+FATAL_FALL = 8
+"""ram[88] from which a landing kills: counted over random play, every landing on a floor
+after 8 or more frames of falling was a death and none after 7 or fewer was (a rope
+caught after 28 frames is not a landing). Such a fall passes through a floor's rectangle
+(y 195, the frame before it lands at 192) and must not count as reaching it."""
+
+FALL_DROP = (6.0, 8.5)
+FATAL_FALL_STEPS = 3
+"""The screen's :data:`FATAL_FALL`: the player lower by FALL_DROP (RAM units) on this many
+steps in a row. A fall drops 8 a step (2 a frame); a ladder 4; a jump's arc 9 or 10 on its
+way down, which the RAM's counter does not count either. Three such steps are about the
+8 frames of falling from which a landing kills (two fired on jumps off the rope that
+land safely on the right platform)."""
+
 SCREEN_RAM_BOUNDS: Rect = (0, 108, 159, 255)
 """The screen in RAM coordinates (y = 316 - pixel row): where a place can be."""
 
 PLACES: dict[str, Rect] = {
+    # Each floor's rectangles span its y from 1 below to 2 above (235, 192, 148): a place
+    # is where the player stands. The RAM and the screen, a frame apart, must agree on it,
+    # so the middle ladder's rungs next to its floors (197, 233), a fall's first frames
+    # (190, 188) and a jump's last (195, 196) are left out. Checked by
+    # benchmarks/montezuma_detector_agreement.py (random play, deaths and respawns).
     # The top floor. Start platform: walkable x 65..89; jump right from x 77 to catch the
     # rope, from x 81 to land on the right ledge (x 100), from x 69 onto the left ledge.
-    "start-platform": (60, 233, 94, 240),
+    "start-platform": (60, 234, 94, 237),
     # The doors block the player at x 24 and x 130 until it holds the key.
-    "left-door": (18, 233, 36, 240),
-    "right-door": (120, 233, 140, 240),
+    "left-door": (18, 234, 36, 237),
+    "right-door": (120, 234, 140, 237),
     # The conveyor level, y 192: the middle ladder (x 77) lands between two conveyors.
-    "left-conveyor": (52, 188, 69, 196),
-    "middle-ladder-bottom": (70, 188, 84, 196),
-    "right-conveyor": (85, 188, 102, 196),
-    # Hanging on the rope: x 109, y 188..220.
-    "rope": (104, 180, 114, 230),
+    "left-conveyor": (52, 191, 69, 194),
+    "middle-ladder-bottom": (70, 191, 84, 194),
+    "right-conveyor": (85, 191, 102, 194),
+    # Hanging on the rope: x 109, y 171..212. Narrow, so that a jump or fall past the
+    # rope (x 104, 114) is not a catch: the rope is the one place reached in mid-fall.
+    "rope": (106, 168, 112, 214),
     # The platforms either side at y 192, each with a ladder down (x 133, x 21). The key
     # hangs above the left one: take-key is a jump from it (the key is touched at about
     # (9..19, 195..209)) that lands back on it, so no rectangle covers the air above it
     # and the player stays at left-ladder-top throughout the jump.
-    "right-ladder-top": (118, 188, 152, 196),
-    "left-ladder-top": (4, 188, 40, 196),
+    "right-ladder-top": (118, 191, 152, 194),
+    "left-ladder-top": (4, 191, 40, 194),
     # The lower floor, y 148. The skull's sprite sweeps x 55..112 (in the player's x):
     # lower-right-floor is where a jump off the right ladder lands (x 111), beside the
     # skull's turning point; lower-left-floor is "left of the skull", out of its reach.
-    "right-ladder-bottom": (126, 146, 142, 152),
-    "lower-right-floor": (110, 146, 125, 152),
-    "lower-left-floor": (29, 146, 47, 152),
-    "left-ladder-bottom": (10, 146, 28, 152),
+    "right-ladder-bottom": (126, 147, 142, 150),
+    "lower-right-floor": (110, 147, 125, 150),
+    "lower-left-floor": (29, 147, 47, 150),
+    "left-ladder-bottom": (10, 147, 28, 150),
 }
 """Place -> (x0, y0, x1, y1) in RAM coordinates, inclusive. Gaps between rectangles are
 deliberate: a place is reached on arrival, not while passing its edge in mid-air."""
 
 RESPAWN_PLACE = "(at start-platform)"
 """Where room 1 puts the player back after a lost life (the domain's ``respawn`` too)."""
+ROPE_PLACE = "(at rope)"
+"""The one place a fall may reach: the rope is caught in mid-air."""
 
 KEY_AND_DOOR_FLAGS: dict[str, Flag] = {
     "(has-key)": Flag(RAM_BYTES["inventory"], 0x02, True),
@@ -99,11 +131,17 @@ PLAYER_PIXELS = PixelToRam(x_scale=1.0, x_offset=-2.5, y_scale=-1.0, y_offset=31
 SKULL_PIXELS = PixelToRam(x_scale=1.0, x_offset=-35.5, y_scale=-1.0, y_offset=316.5)
 """The skull's x in ram[47]'s own frame (its sprite starts at pixel column ram[47] + 32)."""
 KEY_YELLOW = (232, 204, 99)  # the key, the doors, the rope and the key in the inventory
+PLAYER_RED = (200, 72, 72)  # the player's sprite and the hats of the lives in the HUD
 PIXEL_OBJECTS: dict[str, ColourObject] = {
     # Below the HUD (whose hats share the player's red).
-    "player": ColourObject((200, 72, 72), window=(0, 40, 159, 195), to_ram=PLAYER_PIXELS),
-    # The death sprite's face is lighter than the living one's (228, 111, 111).
-    "death-face": ColourObject((240, 128, 128), within="player", to_ram=PLAYER_PIXELS),
+    "player": ColourObject(PLAYER_RED, window=(0, 40, 159, 195), to_ram=PLAYER_PIXELS),
+    # Counted over random play: the living sprite has 52..56 red pixels in every pose,
+    # the fall's death sprite 32, the skull's (the player dissolving into dots) 13..15.
+    "death-sprite": ColourObject(
+        PLAYER_RED, within="player", margin=0, max_pixels=44, to_ram=PLAYER_PIXELS
+    ),
+    # One hat per life left, 10 red pixels each (to_ram unused: only counted).
+    "lives": ColourObject(PLAYER_RED, window=(50, 10, 110, 24)),
     "skull": ColourObject((236, 236, 236), window=(0, 150, 159, 185), to_ram=SKULL_PIXELS),
     "key": ColourObject(KEY_YELLOW, window=(0, 95, 40, 125), to_ram=PLAYER_PIXELS),
     "inventory-key": ColourObject(KEY_YELLOW, window=(50, 25, 110, 45), to_ram=PLAYER_PIXELS),
@@ -115,8 +153,8 @@ PIXEL_PRESENCE: dict[str, tuple[str, bool]] = {
     "(key-available)": ("key", True),
     "(door-open left-door)": ("left-door", False),
     "(door-open right-door)": ("right-door", False),
-    "(dead)": ("death-face", True),
-    "(alive)": ("death-face", False),
+    "(dead)": ("death-sprite", True),
+    "(alive)": ("death-sprite", False),
 }
 
 
@@ -126,16 +164,27 @@ def place_regions(require: dict[str, frozenset[int]]) -> list[Region]:
 
 
 def make_ram_detector() -> RamDetector:
-    """Room 1 from RAM: places count only in room 1 and while the player is alive."""
+    """Room 1 from RAM: places count only in room 1, while the player is alive and, but
+    for the rope (caught in mid-fall), not while falling to its death."""
     alive = {
         "room": frozenset({1}),
         "dying": frozenset({0}),
         "player_status": ALIVE_STATUSES,
     }
+    survivable = {**alive, "falling": frozenset(range(FATAL_FALL))}
+    regions = [
+        Region(
+            region.atom,
+            region.rect,
+            region.obj,
+            alive if region.atom == ROPE_PLACE else survivable,
+        )
+        for region in place_regions(alive)
+    ]
     return RamDetector(
         RAM_BYTES,
         objects={"player": ("player_x", "player_y")},
-        regions=place_regions(alive),
+        regions=regions,
         flags=KEY_AND_DOOR_FLAGS,
         bounds=SCREEN_RAM_BOUNDS,
     )
@@ -145,12 +194,26 @@ def make_pixel_detector() -> PixelDetector:
     """Room 1 from the RGB screen, in the RAM detector's coordinates."""
     return PixelDetector(
         PIXEL_OBJECTS,
-        regions=place_regions({"death-face": frozenset({0})}),
+        regions=place_regions({"death-sprite": frozenset({0})}),
         presence=PIXEL_PRESENCE,
+        lead=0.25,  # frameskip 4: see PixelDetector
     )
 
 
 _ROOM, _DYING, _STATUS = RAM_BYTES["room"], RAM_BYTES["dying"], RAM_BYTES["player_status"]
+
+
+@dataclass
+class ScreenMemory:
+    """What the pixel path carries from one frame to the next (all of it in snapshots)."""
+
+    lives: int = -1
+    """The HUD's red pixels last frame (10 a hat), -1 before the first frame."""
+    places_before: dict[str, str] = field(default_factory=dict)
+    """The sticky places as they were before the previous frame was read."""
+    player_y: float | None = None
+    fall_steps: int = 0
+    """Steps in a row the player has dropped as in a fall (see :data:`FALL_DROP`)."""
 
 
 class MontezumaAtoms:
@@ -158,8 +221,8 @@ class MontezumaAtoms:
 
     It reads the emulator directly (``ale.getRAM()`` or ``ale.getScreenRGB()`` into a
     reused buffer), so it works under any observation wrapper and costs a few
-    microseconds a step with the RAM detector (~60 with pixels). The sticky places are
-    forgotten when the emulator starts a new episode.
+    microseconds a step with the RAM detector (~85 with pixels, the screen's copy
+    included). The sticky places are forgotten when the emulator starts a new episode.
 
     The sticky places are state, so give every env its own instance (as
     :func:`montezuma_atoms` and :func:`make_montezuma_env` do).
@@ -181,6 +244,7 @@ class MontezumaAtoms:
         self._ale: Any = None
         self._frame = -1
         self._dying = False  # seen dead last call: the next living frame is a respawn
+        self._screen = ScreenMemory()
 
     def __call__(self, env: gym.Env, obs: Any = None, info: Any = None) -> list[str]:
         if env is not self._env:  # env.unwrapped walks the wrapper chain: do it once
@@ -191,6 +255,7 @@ class MontezumaAtoms:
         if frame < self._frame or self._frame < 0:
             self.detector.reset()
             self._dying = False
+            self._screen = ScreenMemory()
         self._frame = frame
         buffer = self._buffer
         if self.kind == "ram":
@@ -206,13 +271,69 @@ class MontezumaAtoms:
             atoms.append("(dead)" if dead else "(alive)")
             return _with_any_door(atoms)
         ale.getScreenRGB(buffer)
-        atoms = self.detector.atoms(buffer)  # type: ignore[arg-type]
+        return _with_any_door(self._pixel_atoms(buffer))
+
+    def _pixel_atoms(self, frame: np.ndarray) -> list[str]:
+        """The pixel detector's atoms, with what a single frame cannot show put right.
+
+        A death shows as the death sprite (see :data:`PIXEL_OBJECTS`), but its first frame
+        often still shows the living player: the HUD loses a hat on that frame (it is
+        drawn from the new RAM), so a lost hat is a death too. When the death began on
+        the very last emulator frame both cues come a step late, after a frame that
+        showed the fatal landing as reaching a place; so the place a death is first seen
+        with is the one held before the previous frame. And a fall long enough to kill
+        (:data:`FATAL_FALL_STEPS`) reaches no place but the rope: where it meets a floor
+        it lands, dead, as the RAM's counter says.
+        """
+        detector: PixelDetector = self.detector  # type: ignore[assignment]
+        places, memory = detector.places, self._screen
+        lives = detector.count(frame, "lives")
+        lost_life = memory.lives >= 0 and lives < memory.lives
+        memory.lives = lives
+        before = places.get_state()
+        atoms = detector.atoms(frame)
+        player = detector.positions.get("player")
+        falling = self._fell(player)
+        dead = lost_life or "(dead)" in atoms
+        landed = False
+        if dead and not self._dying:
+            places.set_state(memory.places_before)
+        elif falling and not dead:
+            reached = places.get_state()
+            if reached != before and reached.get("player") != ROPE_PLACE:
+                places.set_state(before)
+                landed = True
+        memory.places_before = before
+        if dead:
+            self._dying = True
+        elif self._dying:
+            self._dying = False
+            if player is None or places.region_of("player", player) is None:
+                places.place_of("player", RESPAWN_PLACE)  # as _respawned, seen on the screen
+        shown_dead = dead or landed
+        atoms = [
+            *places.get_state().values(),
+            *(
+                "(dead)" if shown_dead and atom == "(alive)" else atom
+                for atom in atoms
+                if not atom.startswith("(at ")
+            ),
+        ]
         # The screen that first shows the key in the inventory still shows it in the room
         # (the HUD is drawn from the new RAM, the room from the old). There is one key:
         # held, it is not available, so take-key's effects show together, as from RAM.
         if "(has-key)" in atoms and "(key-available)" in atoms:
             atoms.remove("(key-available)")
-        return _with_any_door(atoms)
+        return atoms
+
+    def _fell(self, player: tuple[float, float] | None) -> bool:
+        """Count the steps in a row the player dropped as in a fall: is it fatal yet?"""
+        memory = self._screen
+        low, high = FALL_DROP
+        drop = memory.player_y - player[1] if player and memory.player_y is not None else 0.0
+        memory.fall_steps = memory.fall_steps + 1 if low <= drop <= high else 0
+        memory.player_y = player[1] if player else None
+        return memory.fall_steps >= FATAL_FALL_STEPS
 
     def _respawned(self, room: int) -> None:
         """The first living frame after a death: the player is back at the respawn place.
@@ -226,18 +347,26 @@ class MontezumaAtoms:
             self.detector.places.place_of("player", RESPAWN_PLACE)
 
     def get_state(self) -> dict[str, Any]:
-        """The detector's sticky places, the frame seen last and whether it was a death.
+        """Everything the atoms remember, for a snapshot: the detector's sticky places
+        (and its last positions), the frame seen last, whether a death is under way and
+        the pixel path's memory.
 
         An emulator restore rewinds the frame counter, which on its own would look like
         a new episode and wipe the places; restoring this after the emulator keeps them.
         A snapshot taken mid-death must also know it, or the respawn would go unseen.
         """
-        return {"detector": self.detector.get_state(), "frame": self._frame, "dying": self._dying}
+        return {
+            "detector": self.detector.get_state(),
+            "frame": self._frame,
+            "dying": self._dying,
+            "screen": asdict(self._screen),
+        }
 
     def set_state(self, state: dict[str, Any]) -> None:
         self.detector.set_state(state["detector"])
         self._frame = int(state["frame"])
         self._dying = bool(state["dying"])
+        self._screen = ScreenMemory(**copy.deepcopy(state["screen"]))
 
 
 def _with_any_door(atoms: list[str]) -> list[str]:
