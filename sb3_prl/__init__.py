@@ -110,7 +110,8 @@ def __dir__() -> list[str]:
 
 # ---------------------------------------------------------------- id registration
 def _register_ids() -> None:
-    from sb3_prl.envs import register_envs
+    # sb3_prl.registration imports gymnasium alone: safe to run inside any import chain.
+    from sb3_prl.registration import register_envs
 
     register_envs()
 

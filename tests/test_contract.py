@@ -144,7 +144,13 @@ def test_the_planning_layer_imports_neither_gymnasium_nor_torch() -> None:
 
 @pytest.mark.parametrize(
     "order",
-    ["import sb3_prl\nimport gymnasium as gym", "import gymnasium as gym\nimport sb3_prl"],
+    [
+        "import sb3_prl\nimport gymnasium as gym",
+        "import gymnasium as gym\nimport sb3_prl",
+        # gymnasium first imported half-way through an sb3_prl module: no import cycle
+        "import sb3_prl.envs.keydoor\nimport gymnasium as gym",
+        "from sb3_prl.wrapper import PlannerGuidedWrapper\nimport gymnasium as gym",
+    ],
 )
 def test_import_sb3_prl_registers_the_ids_in_either_order(order: str) -> None:
     result = _run(

@@ -14,6 +14,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import configure
 from stable_baselines3.common.torch_layers import NatureCNN
 from stable_baselines3.common.vec_env import DummyVecEnv
 from stable_baselines3.dqn import MultiInputPolicy
@@ -172,10 +173,25 @@ def test_hdqn_replay_buffers_save_and_load_with_the_meta_one(trained: HDQN, tmp_
     assert fresh.meta_replay_buffer.size() == trained.meta_replay_buffer.size()
 
 
-def test_deterministic_predictions_repeat(trained: HDQN) -> None:
-    for obs in sample_observations(4):
-        assert len({int(trained.predict(obs, deterministic=True)[0]) for _ in range(5)}) == 1
-        assert len({int(trained.predict_subgoal(obs)) for _ in range(5)}) == 1
+def test_greedy_predictions_are_the_argmax_of_the_q_networks(trained: HDQN) -> None:
+    task = gym.make(ENV_ID).get_wrapper_attr("task")
+    for obs in sample_observations(8):
+        tensor = trained.policy.obs_to_tensor(obs)[0]
+        with th.no_grad():
+            q_values = trained.q_net(tensor).numpy()[0]
+        assert int(trained.predict(obs, deterministic=True)[0]) == int(q_values.argmax())
+        # the meta-controller: the best subgoal among those whose preconditions hold
+        state = {f for f, v in zip(task.facts, obs["achieved_goal"], strict=True) if v > 0.5}
+        allowed = np.array(
+            [task.action_by_name[name].applicable(state) for name in trained.subgoal_names]
+        )
+        meta_obs = {key: obs[key] for key in ("observation", "achieved_goal")}
+        with th.no_grad():
+            meta_q = trained.meta_q_net(trained.meta_policy.obs_to_tensor(meta_obs)[0]).numpy()[0]
+        expected = int(np.where(allowed, meta_q, -np.inf).argmax())
+        if trained.meta == "planner":  # no mask by default: all subgoals
+            expected = int(meta_q.argmax())
+        assert int(trained.predict_subgoal(obs)) == expected
 
 
 def test_learned_meta_controller_only_picks_applicable_subgoals(trained: HDQN) -> None:
@@ -273,22 +289,69 @@ def test_exploration_per_subgoal_decreases_as_the_subgoal_succeeds() -> None:
     assert model.subgoal_exploration_rate(model.subgoal_names[1]) == 1.0  # others untouched
 
 
-def test_trained_subgoals_explore_by_their_success_rate(trained: HDQN) -> None:
-    for subgoal, outcomes in trained.subgoal_outcomes.items():
-        expected = min(1.0, max(trained.exploration_final_eps, 1.0 - float(np.mean(outcomes))))
-        assert trained.subgoal_exploration_rate(subgoal) == pytest.approx(expected)
-    # subgoals the controller has mastered explore least
-    rates = [trained.subgoal_exploration_rate(name) for name in trained.subgoal_outcomes]
-    assert min(rates) < 0.5
+class CountOutcomes(BaseCallback):
+    """Every attempt's outcome per subgoal, read from the infos: the truth to compare with."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.outcomes: dict[str, list[bool]] = {}
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            if info["subgoal_outcome"] in ("achieved", "deviated", "timeout"):
+                achieved = info["subgoal_outcome"] == "achieved"
+                self.outcomes.setdefault(info["subgoal"], []).append(achieved)
+        return True
 
 
-def test_hdqn_chooses_among_the_subgoals_given() -> None:
+def test_each_subgoal_explores_by_its_own_recent_success() -> None:
+    window = 10
+    model = HDQN(
+        "HDQNPolicy",
+        gym.make(ENV_ID),
+        seed=0,
+        subgoal_success_window=window,
+        **keydoor_hyperparams(learning_starts=100),
+    )
+    counted = CountOutcomes()
+    model.learn(1_500, callback=counted)
+    assert set(model.subgoal_outcomes) == set(counted.outcomes)
+    mastered = failing = 0
+    for name, outcomes in counted.outcomes.items():
+        recent = outcomes[-window:]
+        assert list(model.subgoal_outcomes[name]) == recent  # each attempt, to its subgoal
+        eps = model.subgoal_exploration_rate(name)
+        if all(recent):  # mastered: the floor
+            mastered += 1
+            assert eps == model.exploration_final_eps
+        elif not any(recent):  # never reached lately: all exploration
+            failing += 1
+            assert eps == model.exploration_initial_eps == 1.0
+        else:
+            assert model.exploration_final_eps < eps < 1.0
+    assert mastered and failing  # both ends were met in 1,500 steps
+
+
+def test_hdqn_chooses_among_the_subgoals_given_and_only_applicable_ones() -> None:
     names = ["move c1-5 c1-4", "move c1-4 c1-3", "move c1-3 c1-2", "move c1-2 c1-1"]
-    model = HDQN("HDQNPolicy", gym.make(ENV_ID), subgoals=names, **keydoor_hyperparams())
+    env = gym.make(ENV_ID)
+    model = HDQN("HDQNPolicy", env, subgoals=names, **keydoor_hyperparams())
     assert model.subgoal_names == [f"({name})" for name in names]
-    model.learn(300)
-    chosen = model.meta_replay_buffer.actions[: model.meta_replay_buffer.size()]
-    assert set(np.unique(chosen)) <= set(range(len(names)))
+    recorder = RecordSteps()
+    model.learn(300, callback=recorder)
+    task = env.get_wrapper_attr("task")
+    buffer = model.meta_replay_buffer
+    assert buffer.size() > 10
+    for row in range(buffer.size()):
+        start = buffer.observations["achieved_goal"][row, 0]
+        state = {f for f, v in zip(task.facts, start, strict=True) if v > 0.5}
+        applicable = [task.action_by_name[n].applicable(state) for n in model.subgoal_names]
+        chosen = int(buffer.actions[row, 0, 0])
+        # the mask: an applicable subgoal, or any when none of the four is
+        assert applicable[chosen] or not any(applicable)
+    # the controller pursued only the given subgoals (or the planner's where none applied)
+    pursued = {info["subgoal"] for _, done, info in recorder.steps if done}
+    assert pursued & set(model.subgoal_names)
 
 
 def test_hdqn_runs_several_envs() -> None:
@@ -316,6 +379,48 @@ def test_hdqn_refuses_bad_arguments() -> None:
         HDQN("HDQNPolicy", gym.make(ENV_ID, end_on_subgoal=False))
     with pytest.warns(UserWarning, match="intrinsic"):
         HDQN("HDQNPolicy", gym.make(ENV_ID, reward_mode="both"))
+
+
+def test_the_meta_controller_learns_which_subgoal_pays() -> None:
+    """A meta update, fast: from one state, subgoal 1 has always paid 1 and subgoal 0
+    nothing; after some meta gradient steps the greedy choice is subgoal 1, and a masked
+    subgoal is never chosen whatever its value."""
+    env = gym.make(ENV_ID)
+    model = HDQN(
+        "HDQNPolicy",
+        env,
+        seed=0,
+        subgoals=["move c1-5 c1-4", "move c1-5 c2-5"],
+        meta_learning_rate=1e-2,
+        meta_batch_size=16,
+        meta_learning_starts=0,
+        **keydoor_hyperparams(),
+    )
+    model.set_logger(configure(None, [""]))
+    obs, _ = env.reset(seed=0)
+    start = {key: obs[key][None] for key in ("observation", "achieved_goal")}
+    terminal = np.ones((1, 2), dtype=np.float32)
+    for step in range(64):
+        choice = step % 2
+        model.meta_replay_buffer.add(
+            {**start, "subgoal_mask": terminal},
+            {**start, "subgoal_mask": terminal},
+            np.array([[choice]]),
+            np.array([float(choice)], dtype=np.float32),
+            np.array([True]),
+            [{}],
+        )
+    meta_obs = {key: value[0] for key, value in start.items()}
+    with th.no_grad():
+        before = model.meta_q_net(model.meta_policy.obs_to_tensor(meta_obs)[0]).numpy()[0]
+    model._train_meta(300)
+    with th.no_grad():
+        after = model.meta_q_net(model.meta_policy.obs_to_tensor(meta_obs)[0]).numpy()[0]
+    assert after[1] == pytest.approx(1.0, abs=0.1) and after[0] == pytest.approx(0.0, abs=0.1)
+    assert not (before[1] - before[0] > 0.5)  # it was not so before learning
+    everything = np.ones(2, dtype=bool)
+    assert int(model.predict_subgoal(obs, everything)) == 1
+    assert int(model.predict_subgoal(obs, np.array([True, False]))) == 0  # masked out
 
 
 @pytest.mark.slow

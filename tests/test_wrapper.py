@@ -17,10 +17,12 @@ from sb3_prl import PlannerGuidedWrapper, Subgoal, domain_files
 from sb3_prl.envs.keydoor import DOWN, LEFT, OPEN, PICKUP, RIGHT, UP, KeyDoorEnv, keydoor_atoms
 from sb3_prl.planning import (
     PlannerNotFoundError,
+    PyperplanPlanner,
     UnknownFactError,
     UnsolvableError,
     find_fast_downward,
 )
+from sb3_prl.wrapper import find_prl_wrapper
 
 DOMAIN, PROBLEM = domain_files("keydoor")
 
@@ -108,7 +110,9 @@ def test_a_deviation_fails_the_subgoal_terminates_and_replans() -> None:
     assert (reward, terminated, truncated) == (-0.5, True, False)
     assert info["deviation"] and info["subgoal_outcome"] == "deviated"
     _, info = env.reset()
-    assert info["plan_status"] in ("searched", "cached", "advanced")
+    # a state the plan never predicted and never met: a fresh search, from where it is now
+    assert info["plan_status"] == "searched" and env.tracker.searches == 2
+    assert env.tracker.plan is not None and env.tracker.plan.initial_state == env.state
     assert env.subgoal.action is not None and env.subgoal.reached(env.state) is False
 
 
@@ -190,17 +194,30 @@ def test_monitor_on_the_base_env_makes_sb3_log_games_not_subgoals() -> None:
     assert sum(games) <= 600 and max(games) == 100
 
 
-def test_stock_dqn_with_her_trains_on_it() -> None:
+def test_stock_dqn_with_her_relabels_with_achieved_goals_and_their_rewards() -> None:
+    env = make()
     model = DQN(
         "MultiInputPolicy",
-        make(),
+        env,
         replay_buffer_class=HerReplayBuffer,
         replay_buffer_kwargs={"n_sampled_goal": 2, "goal_selection_strategy": "future"},
         learning_starts=100,
         seed=0,
     )
     model.learn(400)
-    assert model.replay_buffer.size() > 0
+    batch = model.replay_buffer.sample(512)
+    desired = batch.observations["desired_goal"].numpy()
+    achieved_next = batch.next_observations["achieved_goal"].numpy()
+    # A planner subgoal forbids a fact (-1: leave the cell); an achieved goal never does,
+    # so rows without a -1 are HER's relabelled ones: about 2 in 3 with n_sampled_goal=2.
+    relabelled = ~(desired < 0).any(axis=1)
+    assert 0.4 < relabelled.mean() < 0.9
+    # every reward is 1 exactly where the next state holds what the (relabelled) goal asks
+    holds = achieved_next > 0.5
+    reached = ~(((desired > 0.5) & ~holds) | ((desired < -0.5) & holds)).any(axis=1)
+    expected = reached.astype(np.float32)
+    np.testing.assert_array_equal(batch.rewards.numpy().reshape(-1), expected)
+    assert expected[relabelled].mean() > expected[~relabelled].mean()  # hindsight pays
 
 
 @pytest.mark.parametrize("planner", ["pyperplan", "fast-downward"])
@@ -308,6 +325,11 @@ def test_bad_options_are_named() -> None:
 
 def test_registered_prl_id_wraps_monitor_inside() -> None:
     env = gym.make("sb3_prl/KeyDoor-PRL-v0")
-    assert isinstance(env.get_wrapper_attr("tracker").planner.name, str)
+    planner = env.get_wrapper_attr("tracker").planner
+    assert isinstance(planner, PyperplanPlanner) and planner.name == "pyperplan"
+    assert (planner.search, planner.heuristic) == ("bfs", None)  # the default planner
+    prl = find_prl_wrapper(env)
+    assert prl is not None and isinstance(prl.env, Monitor)  # the game's Monitor, inside
+    assert isinstance(prl.env.env, KeyDoorEnv)
     obs, _ = env.reset(seed=0)
     assert env.observation_space.contains(obs)

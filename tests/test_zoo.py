@@ -48,7 +48,11 @@ def test_rl_zoo_trains_and_enjoys_prl_dqn_on_keydoor(tmp_path: Path) -> None:
     assert (run / "sb3_prl-KeyDoor-v0.zip").is_file()
     # rl-zoo's Monitor sits on the base env, inside the wrapper: its rows are whole games.
     rows = (run / "0.monitor.csv").read_text().splitlines()[2:]
-    assert rows and all(int(row.split(",")[1]) > 1 for row in rows[:-1])
+    games = [(float(row.split(",")[0]), int(row.split(",")[1])) for row in rows]
+    # a key-door game ends when the door opens (reward 1) or at its 100-step limit; a
+    # controller episode (one subgoal) would be a row of reward 0, a few steps long
+    assert games and all(r == 1.0 or length == 100 for r, length in games), games
+    assert sum(length for _, length in games) <= 1500
     enjoy = zoo(
         sys.executable,
         "-m",

@@ -6,51 +6,9 @@ Registration lives in this one place (as in Minigrid) and runs at import, so
 
 from __future__ import annotations
 
-from typing import Any
-
-import gymnasium as gym
-
 from sb3_prl.envs.keydoor import KeyDoorEnv, keydoor_atoms, keydoor_problem_text
+from sb3_prl.registration import register_envs
 
 __all__ = ["KeyDoorEnv", "keydoor_atoms", "keydoor_problem_text", "register_envs"]
-
-
-def _register(env_id: str, entry_point: str, **kwargs: Any) -> None:
-    """Register once: re-importing (tests, notebooks, subprocess vec envs) must not warn."""
-    if env_id not in gym.registry:
-        gym.register(id=env_id, entry_point=entry_point, **kwargs)
-
-
-def register_envs() -> None:
-    """Register every ``sb3_prl/`` id; safe to call any number of times."""
-    # KeyDoorEnv truncates itself after max_steps, so no gymnasium TimeLimit is added
-    # (two limits would disagree as soon as someone passes max_steps to make()).
-    _register("sb3_prl/KeyDoor-v0", "sb3_prl.envs.keydoor:KeyDoorEnv")
-
-    # The PRL-wrapped ids: the base env under Monitor, under PlannerGuidedWrapper.
-    _register("sb3_prl/KeyDoor-PRL-v0", "sb3_prl.envs.keydoor:make_keydoor_prl_env")
-    # Montezuma's Revenge, room 1; ale-py is imported only when the env is made.
-    _register("sb3_prl/MontezumaRevenge-PRL-v0", "sb3_prl.envs.montezuma:make_montezuma_env")
-    # MiniGrid (minigrid is imported only when one is made; kwargs: size or env_id, seeds).
-    _register(
-        "sb3_prl/MiniGrid-DoorKey-PRL-v0", "sb3_prl.envs.minigrid_doorkey:make_doorkey_prl_env"
-    )
-    _register(
-        "sb3_prl/MiniGrid-UnlockPickup-PRL-v0",
-        "sb3_prl.envs.minigrid_unlockpickup:make_unlockpickup_prl_env",
-    )
-    _register(
-        "sb3_prl/MiniGrid-KeyCorridor-PRL-v0",
-        "sb3_prl.envs.minigrid_keycorridor:make_keycorridor_prl_env",
-    )
-    # Gymnasium's Taxi, the destination as the layout (Taxi-v4: gymnasium 1.4 has no v3).
-    _register("sb3_prl/Taxi-PRL-v0", "sb3_prl.envs.taxi:make_taxi_prl_env")
-    # The plain game on scaled RAM, for rl-zoo configs that add the wrapper themselves.
-    _register(
-        "sb3_prl/MontezumaRevenge-RAM-v0",
-        "sb3_prl.envs.montezuma:make_montezuma_base_env",
-        kwargs={"obs": "ram", "scale_ram": True},
-    )
-
 
 register_envs()

@@ -1,0 +1,156 @@
+"""Bad inputs: each is refused with an error that names the culprit, never a traceback
+from deep inside, and a bug is never mistaken for bad input."""
+
+from __future__ import annotations
+
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from pyperplan import grounding
+
+import sb3_prl.cli
+from sb3_prl.cli import main
+from sb3_prl.common.errors import ConfigError
+from sb3_prl.common.imports import resolve_callable
+from sb3_prl.domains import domain_files, resolve_pddl
+from sb3_prl.envs.keydoor import KeyDoorEnv, keydoor_atoms
+from sb3_prl.planning import (
+    FastDownwardPlanner,
+    GroundedTask,
+    PDDLError,
+    Plan,
+    PlannerCrashedError,
+)
+from sb3_prl.sources import open_model_source
+from sb3_prl.training import TrainConfig, checkpoints, load_config, train
+from sb3_prl.wrapper import PlannerGuidedWrapper
+
+DOMAIN, PROBLEM = domain_files("keydoor")
+
+
+# ---------------------------------------------------------------- PDDL files
+def test_a_missing_domain_file_is_named(tmp_path: Path) -> None:
+    with pytest.raises(PDDLError, match=r"nowhere-domain.pddl: domain file not found"):
+        PlannerGuidedWrapper(KeyDoorEnv(), tmp_path / "nowhere-domain.pddl", PROBLEM, keydoor_atoms)
+
+
+def test_an_unknown_bundled_domain_lists_the_bundled_ones() -> None:
+    with pytest.raises(FileNotFoundError, match=r"'kydoor' is neither a file nor a bundled") as e:
+        PlannerGuidedWrapper(KeyDoorEnv(), "kydoor", "kydoor", keydoor_atoms)
+    assert "keydoor" in str(e.value) and "taxi" in str(e.value)
+    assert resolve_pddl("keydoor", "keydoor") == (DOMAIN, PROBLEM)
+    with pytest.raises(FileNotFoundError, match="no bundled PDDL domain 'kydoor'"):
+        domain_files("kydoor")
+
+
+def test_a_grounding_failure_names_the_problem_and_a_bug_stays_a_bug(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    def fails(problem: object, **kwargs: object) -> None:
+        raise KeyError("room")  # what pyperplan raises on a type it cannot map
+
+    monkeypatch.setattr(grounding, "ground", fails)
+    with pytest.raises(PDDLError, match=r"problem.pddl: grounding failed: 'room'"):
+        GroundedTask(DOMAIN, PROBLEM)
+
+    def crashes(problem: object, **kwargs: object) -> None:
+        raise RuntimeError("a bug in the grounding")
+
+    monkeypatch.setattr(grounding, "ground", crashes)
+    with pytest.raises(RuntimeError, match="a bug in the grounding"):
+        GroundedTask(DOMAIN, PROBLEM)
+
+
+def test_an_inapplicable_plan_names_the_action_and_what_it_misses() -> None:
+    task = GroundedTask(DOMAIN, PROBLEM)
+    pickup = task.find_action("pickup c1-1")
+    assert pickup is not None
+    with pytest.raises(ValueError, match=r"\(pickup c1-1\) is not applicable: missing \["):
+        Plan.from_actions(frozenset({"(at c2-2)"}), [pickup])
+
+
+def test_fast_downward_returning_an_unknown_action_is_a_crash_naming_it(tmp_path: Path) -> None:
+    fake = tmp_path / "fake_downward.py"
+    fake.write_text(
+        textwrap.dedent(
+            """
+            import sys
+            plan_file = sys.argv[sys.argv.index("--plan-file") + 1]
+            with open(plan_file, "w") as out:
+                out.write("(fly c1-1 c9-9)\\n; cost = 1 (unit cost)\\n")
+            """
+        )
+    )
+    planner = FastDownwardPlanner(command=[sys.executable, str(fake)])
+    task = GroundedTask(DOMAIN, PROBLEM)
+    with pytest.raises(PlannerCrashedError, match=r"action \(fly c1-1 c9-9\), unknown to the"):
+        planner.solve(task, task.default_state)
+
+
+# ---------------------------------------------------------------- "module:name"
+def test_a_bad_module_name_string_is_refused_with_what_is_wrong() -> None:
+    with pytest.raises(ValueError, match=r"atoms='no_such_module:atoms' cannot be imported"):
+        resolve_callable("no_such_module:atoms", "atoms")
+    with pytest.raises(ValueError, match=r"atoms='os.path:no_such_name' cannot be imported"):
+        resolve_callable("os.path:no_such_name", "atoms")
+    with pytest.raises(TypeError, match=r"must be a callable or a 'module:name' string"):
+        resolve_callable("os.path.basename", "atoms")
+    with pytest.raises(TypeError, match=r"names str, not a callable"):
+        resolve_callable("os:sep", "atoms")
+    with pytest.raises(ValueError, match="cannot be imported"):
+        PlannerGuidedWrapper(KeyDoorEnv(), DOMAIN, PROBLEM, "no_such_module:atoms")  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------- run folders
+def test_a_missing_config_or_model_is_named(tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match=r"config.yml not found: is .* a run folder"):
+        load_config(tmp_path)
+    with pytest.raises(FileNotFoundError, match=r"not a model folder: expected config\.yml"):
+        open_model_source(tmp_path)
+    with pytest.raises(FileNotFoundError, match="nothing-here not found"):
+        open_model_source(tmp_path / "nothing-here")
+    (tmp_path / "config.yml").write_text("env_id: sb3_prl/KeyDoor-PRL-v0\n")
+    with pytest.raises(FileNotFoundError, match=r"model.zip not found: the run did not finish"):
+        open_model_source(tmp_path)
+    (tmp_path / "config.yml").write_text("env: sb3_prl/KeyDoor-PRL-v0\n")
+    with pytest.raises(ConfigError, match=r"unknown keys \['env'\]"):
+        load_config(tmp_path)
+    assert main(["evaluate", str(tmp_path)]) == 2  # one line on stderr, exit 2
+
+
+def test_resume_skips_a_corrupt_checkpoint_and_takes_the_one_before(tmp_path: Path) -> None:
+    config = TrainConfig(
+        total_timesteps=300,
+        n_eval_games=1,
+        runs_dir=str(tmp_path),
+        name="run",
+        checkpoint_freq=100,
+        hyperparams={"learning_starts": 50, "buffer_size": 1000},
+    )
+    train(config, progress_bar=False)
+    run = tmp_path / "run"
+    (step, newest, _), (before, *_), *_ = checkpoints(run)
+    assert (step, before) == (300, 200)
+    newest.write_bytes(newest.read_bytes()[:200])  # killed while writing the zip
+    config.total_timesteps = 400
+    with pytest.warns(UserWarning, match="skipping unreadable checkpoint at step 300"):
+        result = train(config, progress_bar=False, resume=True)
+    assert result.model.num_timesteps == 400
+    assert (run / "train-from-300.monitor.csv").is_file()  # the monitor of the resumed part
+
+
+# ---------------------------------------------------------------- the command line
+def test_the_cli_reports_bad_input_in_one_line_but_lets_a_bug_raise(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["plan", "nowhere-domain.pddl", str(PROBLEM)]) == 2
+    assert "nowhere-domain.pddl: domain file not found" in capsys.readouterr().err
+
+    def buggy(args: object) -> int:
+        raise ValueError("an internal bug, not the user's input")
+
+    monkeypatch.setattr(sb3_prl.cli, "_plan", buggy)
+    with pytest.raises(ValueError, match="an internal bug"):
+        main(["plan", str(DOMAIN), str(PROBLEM)])
