@@ -139,6 +139,7 @@ class DictNStepReplayBuffer(DictReplayBuffer, NStepReplayBuffer):
         done: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
+        """Store one step of every env; with ``hindsight``, an ended attempt again per goal."""
         start = self.pos
         self._store(obs, next_obs, action, reward, done, infos)
         if not self.hindsight:
@@ -202,6 +203,7 @@ class DictNStepReplayBuffer(DictReplayBuffer, NStepReplayBuffer):
     def sample(  # type: ignore[override]
         self, batch_size: int, env: VecNormalize | None = None
     ) -> DictReplayBufferSamples:
+        """A minibatch: SB3's uniform one, or goal-balanced (see the class docstring)."""
         if not self.goal_balanced:
             return super().sample(batch_size, env=env)
         upper = self.buffer_size if self.full else self.pos

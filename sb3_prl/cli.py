@@ -335,6 +335,7 @@ def _plan(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The ``sb3-prl`` command; returns its exit status (2: the input cannot be used)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["generalize"]:  # every option is the script's own (argparse's
         # REMAINDER would not take a leading --option)

@@ -90,6 +90,7 @@ class ImportPolicy:
     source: str = ""
 
     def allows(self, module: str) -> bool:
+        """Whether ``module`` may be imported under this policy."""
         allowed = ("sb3_prl", *self.modules)
         return self.trust or any(module == m or module.startswith(m + ".") for m in allowed)
 

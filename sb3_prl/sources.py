@@ -54,6 +54,7 @@ class ModelSource:
     imports: ImportPolicy = field(default_factory=ImportPolicy)
 
     def make_env(self, **extra: Any) -> gym.Env:
+        """The model's env, rebuilt from its config (``extra`` kwargs over the config's)."""
         return make_env(self.config, pddl_folder=self.pddl_folder, imports=self.imports, **extra)
 
     def load(self, env: gym.Env, trust: bool = False) -> BaseAlgorithm:

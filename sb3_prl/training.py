@@ -104,6 +104,14 @@ class TrainConfig:
 
 @dataclass
 class TrainResult:
+    """What :func:`train` returns.
+
+    :param run_dir: the run folder (model.zip, config.yml, results.json, monitor CSVs).
+    :param model: the trained model.
+    :param evaluation: its greedy evaluation over whole games, as in results.json.
+    :param wall_s: seconds spent in ``learn``.
+    """
+
     run_dir: Path
     model: BaseAlgorithm
     evaluation: GameEvaluation
@@ -275,6 +283,10 @@ class ModelLoadError(ConfigError):
 
 
 def algo_class(name: str) -> type[BaseAlgorithm]:
+    """The algorithm class of ``dqn``, ``hdqn`` or ``prl_dqn``.
+
+    :raises ConfigError: for any other name.
+    """
     if name not in ALGOS and name == "hdqn":
         from sb3_prl.hdqn import HDQN
 
@@ -452,7 +464,12 @@ def _load_checkpoint(run_dir: Path, config: TrainConfig, env: gym.Env) -> BaseAl
 
 
 def load_config(run_dir: str | Path) -> TrainConfig:
-    """The config.yml of an ``sb3-prl train`` run or a published folder."""
+    """The config.yml of an ``sb3-prl train`` run or a published folder.
+
+    :param run_dir: the folder holding ``config.yml``.
+    :raises FileNotFoundError: if it has none.
+    :raises ConfigError: if it is not valid YAML or not a mapping of TrainConfig fields.
+    """
     path = Path(run_dir) / "config.yml"
     if not path.is_file():
         raise FileNotFoundError(f"{path} not found: is {run_dir} a run folder of sb3-prl train?")

@@ -282,6 +282,7 @@ class ZooRun:
 
 
 def is_zoo_run(folder: Path) -> bool:
+    """Whether ``folder`` is an rl-zoo run folder (a sub-folder with ``args.yml``)."""
     return any((sub / "args.yml").is_file() for sub in folder.iterdir() if sub.is_dir())
 
 

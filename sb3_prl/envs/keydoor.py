@@ -204,6 +204,7 @@ class KeyDoorEnv(gym.Env[np.ndarray, np.int64]):
         return self.agent, self.has_key, self.door_open
 
     def set_state(self, state: tuple[Cell, bool, bool]) -> None:
+        """Put back a state of :meth:`get_state`."""
         agent, has_key, door_open = state
         self.agent = (int(agent[0]), int(agent[1]))
         self.has_key, self.door_open = bool(has_key), bool(door_open)

@@ -81,6 +81,7 @@ class LayoutCache(Generic[LayoutT]):
         self._layout: LayoutT | None = None
 
     def get(self, base: MiniGridEnv) -> LayoutT:
+        """The layout of ``base``'s current grid, found once per grid."""
         if self._layout is None or base.grid is not self._grid:
             self._layout = self.find(base)
             self._grid = base.grid
@@ -105,6 +106,7 @@ class TwoRoomLayout:
 
     @classmethod
     def find(cls, base: MiniGridEnv) -> TwoRoomLayout:
+        """Read the layout off a freshly built two-room grid."""
         doors, goal, box = [], None, None
         for index, obj in enumerate(base.grid.grid):
             if obj is not None and obj.type in ("door", "goal", "box"):

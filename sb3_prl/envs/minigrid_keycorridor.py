@@ -94,6 +94,7 @@ class KeyCorridorLayout:
 
     @classmethod
     def find(cls, env: MiniGridEnv) -> KeyCorridorLayout:
+        """Read the rooms, doors, ball and key off a freshly built KeyCorridor grid."""
         base = cast(KeyCorridorEnv, env)
         room_grid: Any = base.room_grid
         door_at: dict[tuple[int, int], tuple[str, Door]] = {}
@@ -121,6 +122,7 @@ class KeyCorridorLayout:
         return cls(stride, door_at, doors, lock_door, lock, ball_room, ball, key)
 
     def room_at(self, x: int, y: int) -> str:
+        """The PDDL name of the room that holds cell ``(x, y)``."""
         return room_name(x // self.cell_size, y // self.cell_size)
 
 

@@ -314,6 +314,7 @@ class HDQN(DQN):
         )
 
     def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
+        """A new env, checked as at construction; pending meta transitions are dropped."""
         super().set_env(env, force_reset)
         assert self.env is not None
         self._check_env(self.env)

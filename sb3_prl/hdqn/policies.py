@@ -243,6 +243,7 @@ class HDQNPolicy(DQNPolicy):
         )
 
     def make_q_net(self) -> GoalQNetwork:
+        """The goal-conditioned Q-network of this policy's ``heads``."""
         net_args = self._update_features_extractor(self.net_args, features_extractor=None)
         return GoalQNetwork(**net_args, heads=self.heads).to(self.device)
 

@@ -103,6 +103,7 @@ class FastDownwardPlanner(Planner):
         self.command = command or find_fast_downward()
 
     def solve(self, task: GroundedTask, state: State) -> Plan | None:
+        """Run Fast Downward on the problem of ``state``; None when it proves no plan exists."""
         with tempfile.TemporaryDirectory(prefix="sb3-prl-fd-") as folder:
             work = Path(folder)
             problem_file = work / "problem.pddl"

@@ -64,6 +64,7 @@ class PyperplanPlanner(Planner):
         self._heuristics = weakref.WeakKeyDictionary()
 
     def solve(self, task: GroundedTask, state: State) -> Plan | None:
+        """Search from ``state``; the heuristic is built once per task."""
         pyperplan_task = task.pyperplan_task(state)
         search = SEARCHES[self.search]
         if self.heuristic is None:
