@@ -353,15 +353,20 @@ def summarize(out: Path) -> list[dict[str, Any]]:
     records = [json.loads(p.read_text()) for p in sorted(out.glob("*.json"))]
     (out.parent / "montezuma_summary.json").write_text(json.dumps(records, indent=2))
     print(
-        f"{'method':<11}{'protocol':<12}{'seed':>5}{'steps':>9}{'games':>7}{'to 400':>8}"
+        f"{'method':<22}{'protocol':<12}{'seed':>5}{'steps':>9}{'games':>7}{'to 400':>8}"
         f"{'final avg':>10}{'greedy':>8}{'eps .05':>8}{'restores':>9}{'steps/s':>8}"
     )
+
+    def pct(value: float | None) -> str:
+        return "-" if value is None else f"{value:.0%}"
+
     for r in records:
+        rate = r.get("steps_per_s")
         print(
-            f"{r['method']:<11}{r['protocol']:<12}{r['seed']:>5}{r['steps']:>9}{r['episodes']:>7}"
+            f"{r['method']:<22}{r['protocol']:<12}{r['seed']:>5}{r['steps']:>9}{r['episodes']:>7}"
             f"{r['episodes_to_400'] or '-':>8}{r['final_avg_reward']:>10.1f}"
-            f"{r['eval_success']:>8.0%}{r['eval_success_eps005']:>8.0%}{r['restores']:>9}"
-            f"{r['steps_per_s']:>8.0f}"
+            f"{pct(r['eval_success']):>8}{pct(r['eval_success_eps005']):>8}{r['restores']:>9}"
+            f"{'-' if rate is None else f'{rate:.0f}':>8}"
         )
     for kind, x, y, xlabel, ylabel in (
         ("eval", "step", "door_rate", "agent steps", "greedy games opening a door"),

@@ -1,0 +1,141 @@
+"""Training throughput on Montezuma's RAM observation: each PRL lever next to flat DQN.
+
+Every configuration trains the same DQN (same hyperparameters, one torch thread) for
+``--steps`` steps, in turn, in one process, so the ratios compare like with like on a
+shared, noisy machine: run it with nothing else on the CPU. The ratio is the lever's
+steps/s over flat DQN's (the issue's floor: 0.9). Each configuration runs ``--repeats``
+times, interleaved, and the median is kept.
+
+    python benchmarks/bench_throughput.py
+
+Writes benchmarks/results/throughput.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import torch
+from gymnasium.wrappers import FilterObservation
+from stable_baselines3 import DQN
+
+from sb3_prl.curriculum import SubgoalCurriculum
+from sb3_prl.dqn import PRLDQN
+from sb3_prl.envs.montezuma import make_montezuma_env
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+@dataclass
+class Args:
+    steps: int = 25_000
+    repeats: int = 3
+    configs: str = "dqn,prl-dqn,prl-eps,prl-eps+curriculum,prl-eps+curriculum+nstep"
+    out: str = str(RESULTS / "throughput.json")
+
+
+HYPER: dict[str, Any] = {
+    "learning_rate": 1e-4,
+    "buffer_size": 100_000,
+    "learning_starts": 1_000,
+    "batch_size": 64,
+    "train_freq": 4,
+    "target_update_interval": 2_000,
+    "policy_kwargs": {"net_arch": [256, 256]},
+    "seed": 0,
+    "device": "cpu",
+}
+
+
+def prl_env(**kwargs: Any) -> gym.Env:
+    return make_montezuma_env(scale_ram=True, max_subgoal_steps=200, **kwargs)
+
+
+def build(config: str) -> tuple[Callable[[], Any], str]:
+    """A factory of the model of one configuration, and what it means."""
+    parts = set(config.split("+"))
+    if config == "dqn":
+        return (
+            lambda: DQN(
+                "MultiInputPolicy",
+                FilterObservation(
+                    prl_env(reward_mode="extrinsic", end_on_subgoal=False), ["observation"]
+                ),
+                **HYPER,
+            ),
+            "flat DQN, same RAM observation (Dict of one key)",
+        )
+    extra: dict[str, Any] = {}
+    if "nstep" in parts:
+        from sb3_prl.buffers import DictNStepReplayBuffer
+
+        extra = {
+            "replay_buffer_class": DictNStepReplayBuffer,
+            "replay_buffer_kwargs": {"n_steps": 3},
+        }
+
+    def make() -> Any:
+        env: gym.Env = prl_env(max_game_steps=27_000)
+        if "curriculum" in parts:
+            env = SubgoalCurriculum(env, seed=0)
+        if "prl-eps" in parts:
+            return PRLDQN("MultiInputPolicy", env, subgoal_exploration={}, **HYPER, **extra)
+        return DQN("MultiInputPolicy", env, **HYPER, **extra)
+
+    return make, "PRL env, " + ", ".join(sorted(parts))
+
+
+def main(args: Args) -> None:
+    torch.set_num_threads(1)
+    configs = args.configs.split(",")
+    timings: dict[str, list[float]] = {c: [] for c in configs}
+    for _ in range(args.repeats):
+        for config in configs:
+            model = build(config)[0]()
+            start = time.perf_counter()
+            model.learn(args.steps)
+            timings[config].append(args.steps / (time.perf_counter() - start))
+            model.env.close()
+    base = statistics.median(timings["dqn"]) if "dqn" in timings else None
+    records = []
+    print(f"{'config':<32}{'steps/s':>9}{'ratio to dqn':>14}")
+    for config in configs:
+        rate = statistics.median(timings[config])
+        ratio = rate / base if base else None
+        records.append(
+            {
+                "config": config,
+                "what": build(config)[1],
+                "steps_per_s": round(rate, 1),
+                "all_steps_per_s": [round(t, 1) for t in timings[config]],
+                "ratio_to_dqn": None if ratio is None else round(ratio, 3),
+            }
+        )
+        print(f"{config:<32}{rate:>9.0f}{ratio if ratio else float('nan'):>14.2f}")
+    out = {
+        "steps": args.steps,
+        "repeats": args.repeats,
+        "hyperparameters": {k: v for k, v in HYPER.items() if k != "policy_kwargs"},
+        "records": records,
+        "command": "python benchmarks/bench_throughput.py " + " ".join(sys.argv[1:]),
+    }
+    Path(args.out).write_text(json.dumps(out, indent=2))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    for f in fields(Args):
+        parser.add_argument(
+            f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default
+        )
+    main(Args(**vars(parser.parse_args())))
