@@ -79,6 +79,7 @@ class Args:
     exploration_fraction: float = 0.2  # DQN's global schedule (prl-dqn, dqn, h-DQN)
     exploration_final_eps: float = 0.05
     anneal_attempts: int = 500  # prl-eps: attempts over which a subgoal's ε anneals
+    anneal_on: str = "attempts"  # prl-eps: anneal by a subgoal's "attempts" or "successes"
     restore_prob: float = 0.5  # curriculum: after a failure, restore an archived start
     restart_prob: float = 0.0  # curriculum: after a failure, restart the game
     rehearsal: float = 0.1  # curriculum: weight floor of a mastered subgoal
@@ -149,7 +150,7 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         hyper["replay_buffer_class"] = DictNStepReplayBuffer
         hyper["replay_buffer_kwargs"] = {"n_steps": args.n_steps, "gamma": args.gamma}
     if method == "prl-eps":
-        exploration = {"anneal_attempts": args.anneal_attempts}
+        exploration = {"anneal_attempts": args.anneal_attempts, "anneal_on": args.anneal_on}
         return PRLDQN("MultiInputPolicy", env, subgoal_exploration=exploration, **hyper)
     if method in ("prl-dqn", "dqn"):
         return DQN("MultiInputPolicy", env, **hyper)

@@ -51,14 +51,19 @@ def success_rate_epsilon(
 @dataclass
 class _Stats:
     attempts: int = 0
+    successes: int = 0
     recent: deque[bool] = field(default_factory=deque)
 
 
 class SubgoalExploration:
     """Per-subgoal ε, keyed by the desired goal (see the module docstring).
 
-    :param anneal_attempts: attempts over which a subgoal's ε falls from ``initial_eps``
-        to ``final_eps`` at the latest.
+    :param anneal_attempts: attempts (or successes, see ``anneal_on``) over which a
+        subgoal's ε falls from ``initial_eps`` to ``final_eps`` at the latest.
+    :param anneal_on: ``"attempts"``, or ``"successes"``: a skill that has never succeeded
+        keeps exploring instead of annealing into a greedy policy that cannot find the
+        reward (Montezuma's jump onto the left ledge: 933 attempts, none a success, once
+        its ε had annealed by attempts to the floor).
     :param initial_eps: ε of a subgoal never attempted.
     :param final_eps: the floor.
     :param window: attempts over which the recent success rate is measured.
@@ -70,7 +75,11 @@ class SubgoalExploration:
         initial_eps: float = 1.0,
         final_eps: float = 0.05,
         window: int = 100,
+        anneal_on: str = "attempts",
     ) -> None:
+        if anneal_on not in ("attempts", "successes"):
+            raise ValueError(f"anneal_on must be 'attempts' or 'successes', got {anneal_on!r}")
+        self.anneal_on = anneal_on
         if anneal_attempts < 1:
             raise ValueError(f"anneal_attempts must be >= 1, got {anneal_attempts}")
         if not 0.0 <= final_eps <= initial_eps <= 1.0:
@@ -103,7 +112,8 @@ class SubgoalExploration:
         return np.array([self.epsilon(goal) for goal in np.atleast_2d(desired_goals)])
 
     def _epsilon(self, stats: _Stats) -> float:
-        annealed = self.initial_eps * max(0.0, 1.0 - stats.attempts / self.anneal_attempts)
+        count = stats.successes if self.anneal_on == "successes" else stats.attempts
+        annealed = self.initial_eps * max(0.0, 1.0 - count / self.anneal_attempts)
         if not stats.recent:  # no attempt yet: the annealed ε, at least the floor
             return max(self.final_eps, annealed)
         return success_rate_epsilon(stats.recent, 1.0, self.final_eps, cap=annealed)
@@ -115,6 +125,7 @@ class SubgoalExploration:
         if stats is None:
             stats = self._stats[key] = _Stats(recent=deque(maxlen=self.window))
         stats.attempts += 1
+        stats.successes += bool(achieved)
         stats.recent.append(bool(achieved))
         if name is not None:
             self.names[key] = name

@@ -121,3 +121,16 @@ def test_hdqn_can_use_the_same_schedule() -> None:
     )
     model.learn(1_000)
     assert sum(s["attempts"] for s in exploration.summary().values()) > 10
+
+
+def test_annealing_by_successes_keeps_a_skill_that_never_succeeds_exploring() -> None:
+    by_attempts = SubgoalExploration(anneal_attempts=100)
+    by_successes = SubgoalExploration(anneal_attempts=100, anneal_on="successes")
+    for _ in range(300):
+        by_attempts.record(ROPE, False)
+        by_successes.record(ROPE, False)
+    assert by_attempts.epsilon(ROPE) == pytest.approx(0.05)
+    assert by_successes.epsilon(ROPE) == 1.0
+    for achieved in [True, False] * 50:  # 50 successes: half annealed, half succeeding
+        by_successes.record(ROPE, achieved)
+    assert by_successes.epsilon(ROPE) == pytest.approx(0.5)
