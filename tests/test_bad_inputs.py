@@ -24,7 +24,14 @@ from sb3_prl.planning import (
     PlannerCrashedError,
 )
 from sb3_prl.sources import open_model_source
-from sb3_prl.training import TrainConfig, checkpoints, load_config, train
+from sb3_prl.training import (
+    TrainConfig,
+    _load_checkpoint,
+    build_model,
+    checkpoints,
+    load_config,
+    make_env,
+)
 from sb3_prl.wrapper import PlannerGuidedWrapper
 
 DOMAIN, PROBLEM = domain_files("keydoor")
@@ -121,24 +128,28 @@ def test_a_missing_config_or_model_is_named(tmp_path: Path) -> None:
 
 
 def test_resume_skips_a_corrupt_checkpoint_and_takes_the_one_before(tmp_path: Path) -> None:
-    config = TrainConfig(
-        total_timesteps=300,
-        n_eval_games=1,
-        runs_dir=str(tmp_path),
-        name="run",
-        checkpoint_freq=100,
-        hyperparams={"learning_starts": 50, "buffer_size": 1000},
-    )
-    train(config, progress_bar=False)
-    run = tmp_path / "run"
-    (step, newest, _), (before, *_), *_ = checkpoints(run)
-    assert (step, before) == (300, 200)
+    config = TrainConfig(hyperparams={"learning_starts": 10, "buffer_size": 500})
+    env = make_env(config)
+    model = build_model(config, env, seed=0)
+    folder = tmp_path / "checkpoints"
+    for step in (100, 200):  # as CheckpointCallback names them
+        model.learn(100, reset_num_timesteps=False)
+        model.save(folder / f"model_{step}_steps.zip")
+        model.save_replay_buffer(folder / f"model_replay_buffer_{step}_steps.pkl")
+    assert [step for step, *_ in checkpoints(tmp_path)] == [200, 100]
+    newest = folder / "model_200_steps.zip"
     newest.write_bytes(newest.read_bytes()[:200])  # killed while writing the zip
-    config.total_timesteps = 400
-    with pytest.warns(UserWarning, match="skipping unreadable checkpoint at step 300"):
-        result = train(config, progress_bar=False, resume=True)
-    assert result.model.num_timesteps == 400
-    assert (run / "train-from-300.monitor.csv").is_file()  # the monitor of the resumed part
+    with pytest.warns(UserWarning, match="skipping unreadable checkpoint at step 200"):
+        resumed = _load_checkpoint(tmp_path, config, env)
+    assert resumed.num_timesteps == 100
+    # a cut replay buffer is skipped the same way, and with none left it says so
+    buffer = folder / "model_replay_buffer_100_steps.pkl"
+    buffer.write_bytes(buffer.read_bytes()[:100])
+    with (
+        pytest.warns(UserWarning, match="skipping unreadable checkpoint at step 100"),
+        pytest.raises(FileNotFoundError, match="no readable checkpoint"),
+    ):
+        _load_checkpoint(tmp_path, config, env)
 
 
 # ---------------------------------------------------------------- the command line

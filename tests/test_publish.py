@@ -197,3 +197,30 @@ def test_a_config_may_import_only_from_sb3_prl_or_modules_the_user_names(
     assert not marker.exists() and "their_atoms" not in sys.modules
     load_published(published, gym_packages=["their_atoms"])  # the user named it
     assert marker.exists()
+
+
+def test_publish_closes_every_env_it_makes(
+    run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from sb3_prl.sources import ModelSource
+
+    made: list[object] = []
+    closed: list[object] = []
+    original = ModelSource.make_env
+
+    def tracked(self: ModelSource, **extra: object) -> object:
+        env = original(self, **extra)
+        made.append(env)
+        close = env.close
+
+        def close_and_count() -> None:
+            closed.append(env)
+            close()
+
+        env.close = close_and_count  # type: ignore[method-assign]
+        return env
+
+    monkeypatch.setattr(ModelSource, "make_env", tracked)
+    build_model_repo(run_dir, "sb3-prl/keydoor-dqn", tmp_path / "repo", n_games=2)
+    assert len(made) == 3  # the model's, the evaluation's and the video's
+    assert {id(env) for env in closed} == {id(env) for env in made}
