@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -480,3 +481,16 @@ def test_the_stored_path_through_the_prl_wrapper_reaches_the_goal(detector: str)
     # One controller episode per subgoal, but where the path takes the right door and
     # the plan the left one (a tie): that is a deviation, a replan, and the right door.
     assert outcomes == ["achieved"] * 17 + ["deviated", "achieved"]
+
+
+def test_the_prl_id_takes_ales_own_keywords_as_gym_make_ale_does() -> None:
+    env = gym.make("sb3_prl/MontezumaRevenge-PRL-v0", repeat_action_probability=0.0, frameskip=5)
+    ale = env.unwrapped.ale
+    assert ale.getFloat("repeat_action_probability") == 0.0
+    assert env.unwrapped._frameskip == 5
+    env.close()
+
+
+def test_an_unknown_keyword_is_refused_with_the_accepted_ones() -> None:
+    with pytest.raises(TypeError, match=r"repeat_action_probabilty.*accepted.*'frameskip'"):
+        gym.make("sb3_prl/MontezumaRevenge-PRL-v0", repeat_action_probabilty=0.0)

@@ -444,6 +444,21 @@ def make_montezuma_base_env(
     raise ValueError(f"obs must be 'ram' or 'pixels', got {obs!r}")
 
 
+ALE_KWARGS = frozenset(
+    {
+        "repeat_action_probability",
+        "frameskip",
+        "max_num_frames_per_episode",
+        "mode",
+        "difficulty",
+        "full_action_space",
+        "noop_max",
+        "terminal_on_life_loss",
+    }
+)
+"""Keywords of the game itself (ALE's, and the base env's own) that the PRL factory forwards."""
+
+
 def make_montezuma_env(
     obs: Literal["ram", "pixels"] = "ram",
     detector: Literal["ram", "pixels"] = "ram",
@@ -464,14 +479,34 @@ def make_montezuma_env(
         detector reads the emulator itself, so it is unaffected.
     :param monitor_file: where SB3's Monitor writes the game episodes' CSV.
     :param domain: the PDDL domain (default: the bundled one); likewise ``problem``.
-    :param options: passed to :class:`~sb3_prl.wrapper.PlannerGuidedWrapper`.
+    :param options: ALE's own keywords (:data:`ALE_KWARGS`, as ``gym.make("ALE/...")``
+        takes them: ``repeat_action_probability``, ``frameskip``, ...) go to the game,
+        like ``ale_kwargs``; the rest to :class:`~sb3_prl.wrapper.PlannerGuidedWrapper`.
+        An unknown keyword is refused with the list of accepted ones.
     """
+    import inspect
+
     from sb3_prl.domains import domain_files
     from sb3_prl.wrapper import PlannerGuidedWrapper
 
-    env = make_montezuma_base_env(
-        obs, render_mode=render_mode, scale_ram=scale_ram, **(ale_kwargs or {})
-    )
+    ale_kwargs = {**(ale_kwargs or {}), **{k: options.pop(k) for k in ALE_KWARGS & options.keys()}}
+    accepted = set(inspect.signature(PlannerGuidedWrapper.__init__).parameters) - {
+        "self",
+        "env",
+        "domain",
+        "problem",
+        "atoms",
+        "planner",
+    }
+    unknown = sorted(options.keys() - accepted)
+    if unknown:
+        raise TypeError(
+            f"make_montezuma_env() got unexpected keyword arguments {unknown}; accepted: "
+            f"the game's {sorted(ALE_KWARGS)}, its own (obs, detector, planner, render_mode, "
+            "ale_kwargs, scale_ram, monitor, monitor_file, domain, problem) and the PRL "
+            f"wrapper's {sorted(accepted)}"
+        )
+    env = make_montezuma_base_env(obs, render_mode=render_mode, scale_ram=scale_ram, **ale_kwargs)
     if monitor:
         from stable_baselines3.common.monitor import Monitor
 
