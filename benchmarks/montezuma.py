@@ -371,11 +371,18 @@ def summarize(out: Path) -> list[dict[str, Any]]:
         )
     for kind, x, y, xlabel, ylabel in (
         ("eval", "step", "door_rate", "agent steps", "greedy games opening a door"),
+        (
+            "eval_reward",
+            "step",
+            "mean_reward",
+            "agent steps",
+            "greedy mean reward (key 100, door 300)",
+        ),
         ("train", "game", "avg", "training games", f"{WINDOW}-game average training reward"),
     ):
         fig, ax = plt.subplots(figsize=(7, 4))
         groups: dict[str, list[pd.Series]] = {}
-        for path in sorted(out.glob(f"*_{'eval' if kind == 'eval' else 'games'}.csv")):
+        for path in sorted(out.glob(f"*_{'games' if kind == 'train' else 'eval'}.csv")):
             method, protocol, _seed = path.stem.rsplit("_", 1)[0].split("_")
             frame = pd.read_csv(path)
             if frame.empty:
@@ -384,7 +391,7 @@ def summarize(out: Path) -> list[dict[str, Any]]:
                 frame["avg"] = frame["reward"].rolling(WINDOW, min_periods=1).mean()
             groups.setdefault(f"{method} ({protocol})", []).append(frame.set_index(x)[y])
         for label, series in groups.items():
-            table = pd.concat(series, axis=1).sort_index().ffill()
+            table = pd.concat(series, axis=1).sort_index().ffill(limit_area="inside")
             ax.plot(table.index, table.mean(axis=1), label=f"{label}, {len(series)} seeds")
             ax.fill_between(table.index, table.min(axis=1), table.max(axis=1), alpha=0.2)
         ax.set_xlabel(xlabel)
@@ -394,7 +401,7 @@ def summarize(out: Path) -> list[dict[str, Any]]:
         fig.tight_layout()
         fig.savefig(out.parent / f"montezuma_{kind}.png", dpi=110)
         plt.close(fig)
-    print(f"wrote {out.parent}/montezuma_summary.json, montezuma_eval.png and montezuma_train.png")
+    print(f"wrote {out.parent}/montezuma_summary.json and montezuma_{{eval,eval_reward,train}}.png")
     return records
 
 
