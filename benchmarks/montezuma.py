@@ -253,6 +253,16 @@ class Progress(BaseCallback):
         self.eval_file.close()
 
 
+def portable(settings: dict[str, Any]) -> dict[str, Any]:
+    """Settings with paths inside the repository made relative to it (no machine paths)."""
+    root = Path(__file__).resolve().parents[1]
+    out = dict(settings)
+    for key, value in settings.items():
+        if isinstance(value, str) and value.startswith(str(root)):
+            out[key] = str(Path(value).relative_to(root))
+    return out
+
+
 def reached_per_game(result: Any) -> float:
     """Subgoals a greedy game reached on average: how far along the plan play gets."""
     reached = sum(
@@ -328,7 +338,7 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
         "steps_per_s": round(args.steps / train_s, 1),
         "subgoals": metrics.summary() if method != "dqn" else {},
         "exploration": model.subgoal_exploration.summary() if method == "prl-eps" else {},
-        "settings": asdict(args),
+        "settings": portable(asdict(args)),
         "note": "eval: whole games from real resets, sticky actions on, no restores, a game "
         f"capped at {args.eval_max_game_steps} steps; training episodes are games (real "
         "reset to door, game over or time limit), restores included in their rewards",

@@ -152,7 +152,7 @@ def main(args: Args) -> dict[str, Any]:
     env.close()
     out = {
         **results,
-        "settings": asdict(args),
+        "settings": {**asdict(args), "out": Path(args.out).name},
         "note": "respawn: restores of one snapshot (key held, 4 lives, just respawned on the "
         "start platform); reset: whole games from real resets; sticky actions on in both",
         "command": "python benchmarks/montezuma_respawn.py " + " ".join(sys.argv[1:]),
