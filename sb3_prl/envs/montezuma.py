@@ -387,7 +387,7 @@ def _import_ale() -> Any:
     except ImportError as error:  # pragma: no cover - depends on the install
         raise ImportError(
             "Montezuma's Revenge needs the Arcade Learning Environment: "
-            'pip install "sb3-prl[atari]"'
+            'pip install ".[atari]" (from a checkout of sb3-prl)'
         ) from error
     gym.register_envs(ale_py)
     return ale_py
