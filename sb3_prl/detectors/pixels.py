@@ -125,7 +125,9 @@ class PixelDetector:
         self.positions: dict[str, Position | None] = {}
         """The positions the regions saw in the last :meth:`atoms` call (lead included)."""
         height, width = self.frame_shape[:2]
-        self._objects = []
+        self._objects: list[
+            tuple[str, slice, slice, int, int, np.ndarray, np.ndarray, ColourObject]
+        ] = []
         for name, spec in objects.items():
             lower = _check_colour(name, spec.lower)
             upper = _check_colour(name, spec.upper if spec.upper is not None else spec.lower)
@@ -210,8 +212,8 @@ class PixelDetector:
         self._previous, self.positions = found, positions
         seen = {name: int(position is not None) for name, position in positions.items()}
         atoms = self.places.update(positions, seen)
-        for atom, obj, seen in self._presence:
-            if (positions[obj] is not None) is seen:
+        for atom, obj, present in self._presence:
+            if (positions[obj] is not None) is present:
                 atoms.append(atom)
         return atoms
 

@@ -267,7 +267,7 @@ class MontezumaAtoms:
                 self._dying = True
             elif self._dying:
                 self._respawned(int(buffer[_ROOM]))
-            atoms = self.detector.atoms(buffer)  # type: ignore[arg-type]
+            atoms = self.detector.atoms(buffer)
             atoms.append("(dead)" if dead else "(alive)")
             return _with_any_door(atoms)
         ale.getScreenRGB(buffer)
@@ -422,7 +422,9 @@ def make_montezuma_base_env(
         if scale_ram:  # float32 in [0, 1] for an MLP; the detectors read the emulator
             from gymnasium.wrappers import RescaleObservation
 
-            env = RescaleObservation(DtypeObservation(env, np.float32), 0.0, 1.0)
+            env = RescaleObservation(
+                DtypeObservation(env, np.float32), np.float32(0.0), np.float32(1.0)
+            )
         if terminal_on_life_loss:
             from stable_baselines3.common.atari_wrappers import EpisodicLifeEnv
 
