@@ -3,7 +3,8 @@
 The player takes the key, dies (a fatal fall off the left platform) and respawns on the
 start platform still holding it. A fixed option hierarchy would walk the whole route
 again; the planner replans from the respawned state and sends the player straight to a
-door: ``(move start-platform left-door)``, ``(open-door left-door)``.
+door: ``(move start-platform left-ledge)``, ``(move left-ledge left-door)``,
+``(open-door left-door)``.
 
 This script builds that state in the emulator (the stored 400-point path up to the key,
 then the fall, with sticky actions off), snapshots it, and plays a trained policy from it

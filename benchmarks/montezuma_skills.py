@@ -1,6 +1,6 @@
 """Montezuma's Revenge, room 1, one skill at a time: which edges of the place graph are hard?
 
-The plan from the start has 19 subgoals (``(move start-platform rope)`` first). This
+The plan from the start has 20 subgoals (``(move start-platform rope)`` first). This
 harness trains each of them *alone*: a fresh SB3 DQN whose every episode is one attempt
 at that subgoal from the same start (a snapshot of the game where the subgoal's attempt
 begins on a known route), until its greedy policy succeeds in 90% of attempts or the
@@ -11,8 +11,9 @@ whole-game learner stalls. Whole games (benchmarks/montezuma.py) mix all of this
 Where the starts come from. tests/data/montezuma_path.json is a 320-step action path
 that opens a door, deterministic only with sticky actions off; replayed through the PRL
 env it begins an attempt at every subgoal but the last (the path takes the right door,
-the plan the left one: a tie), so from the start of ``(move start-platform left-door)``
-a short detour (:data:`LEFT_DOOR_DETOUR`) walks to the left door instead. Training and
+the plan the left one: a tie), so from the start of ``(move start-platform left-ledge)``
+a short detour (:data:`LEFT_DOOR_DETOUR`) jumps onto the left ledge and walks to the left
+door instead. Training and
 evaluation must run with sticky actions on (``repeat_action_probability`` 0.25, as
 benchmarks/montezuma.py evaluates), so each env replays the route with ALE's sticky
 actions switched off for the replay only, snapshots every attempt start, and switches
@@ -25,7 +26,7 @@ sticky-0 env also restores byte for byte into a separate sticky-0.25 env; but a 
 snapshot holds its own env's plan tracker, so each env here makes its own starts.)
 
 Read the numbers with two caveats. A start is where one route's attempt began, often
-mid-motion (6 of the 19 in the air, skill 8 in the key jump's arc; skill 17 on the
+mid-motion (6 of the 20 in the air, skill 8 in the key jump's arc; skill 17 on the
 ladder's last rungs): a skill's difficulty is from there, not from anywhere it could
 begin. And ε anneals over 30% of ``--max-steps-per-skill``, so steps to 90% depend on
 that budget: compare skills under one.
@@ -60,6 +61,7 @@ import torch
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_prl.buffers import DictNStepReplayBuffer
 from sb3_prl.envs.montezuma import make_montezuma_env
 from sb3_prl.wrapper import PlannerGuidedWrapper, PRLState, find_prl_wrapper
 
@@ -68,12 +70,12 @@ RESULTS = ROOT / "benchmarks" / "results"
 PATH_FILE = ROOT / "tests" / "data" / "montezuma_path.json"
 
 UP, LEFT, LEFTFIRE = 2, 4, 12
-DETOUR_FROM = "(move start-platform left-door)"
+DETOUR_FROM = "(move start-platform left-ledge)"
 LEFT_DOOR_DETOUR: tuple[int, ...] = (UP,) * 15 + (LEFT,) * 2 + (LEFTFIRE,) + (LEFT,) * 8
 """From the start of :data:`DETOUR_FROM` on the path: finish the climb onto the start
 platform, walk to x ~70 (a jump from x 77, where the path jumps right, falls short on the
-left) and jump onto the left ledge, then walk to the left door (found by trying 0..7
-steps left before the jump at sticky 0: only 2 and 3 land)."""
+left) and jump onto the left ledge (one subgoal), then walk to the left door (the next;
+found by trying 0..7 steps left before the jump at sticky 0: only 2 and 3 land)."""
 
 
 @dataclass
@@ -98,6 +100,8 @@ class Args:
     target_update_interval: int = 2_000
     exploration_fraction: float = 0.3  # of the skill's budget: ε anneals 1 -> final eps
     exploration_final_eps: float = 0.05
+    timeout_terminates: bool = False  # a subgoal timeout is a failure, not a truncation
+    n_steps: int = 1  # n-step returns (sb3_prl.buffers.DictNStepReplayBuffer) when > 1
     out: str = str(RESULTS / "montezuma_skills.json")
     threads: int = 1  # torch threads: one is fastest for these small nets on 2 cores
 
@@ -128,6 +132,7 @@ def make_env(args: Args) -> gym.Env:
         scale_ram=True,
         max_subgoal_steps=args.max_subgoal_steps,
         max_game_steps=None,
+        timeout_terminates=args.timeout_terminates,
     )
 
 
@@ -276,9 +281,16 @@ def train_skill(
     ``start`` and ``eval_start`` are the same start, each snapshotted in its own env: a
     snapshot holds its env's plan tracker, so it is restored only into the env it came from.
     """
+    replay: dict[str, Any] = {}
+    if args.n_steps > 1:
+        replay = {
+            "replay_buffer_class": DictNStepReplayBuffer,
+            "replay_buffer_kwargs": {"n_steps": args.n_steps, "gamma": args.gamma},
+        }
     model = DQN(
         "MultiInputPolicy",
         StartFrom(train_env, start),
+        **replay,
         learning_rate=args.learning_rate,
         buffer_size=args.buffer_size,
         learning_starts=args.learning_starts,

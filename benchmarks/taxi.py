@@ -10,7 +10,8 @@ compared with the optimal mean return of those episodes (breadth-first search ov
 Taxi's transition table). A run stops once it is optimal on ``confirm`` evaluations in
 a row, or at ``max_steps``.
 
-    python benchmarks/taxi.py            # writes benchmarks/results/taxi.json
+    python benchmarks/taxi.py                 # seed 0; writes benchmarks/results/taxi.json
+    python benchmarks/taxi.py --seeds=0,1,2   # one record per method and seed
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ class Args:
     eval_every: int = 1_000
     eval_games: int = 100
     confirm: int = 3
-    seed: int = 0
+    seeds: str = "0"  # comma list: one run per method and seed
     out: str = "benchmarks/results/taxi.json"
 
 
@@ -124,22 +125,23 @@ class OptimalityCallback(BaseCallback):
         return self._streak < self.args.confirm
 
 
-def run(method: str, args: Args, target: float) -> dict[str, Any]:
+def run(method: str, seed: int, args: Args, target: float) -> dict[str, Any]:
     prl = method == "prl-dqn"
     if prl:
         env = make_taxi_prl_env(max_subgoal_steps=20)
         eval_env = make_taxi_prl_env(max_subgoal_steps=20)
-        model = DQN("MultiInputPolicy", env, seed=args.seed, **PRL_DQN)
+        model = DQN("MultiInputPolicy", env, seed=seed, **PRL_DQN)
     else:
         env = make_taxi_base_env()
         eval_env = make_taxi_base_env()
-        model = DQN("MlpPolicy", env, seed=args.seed, **FLAT_DQN)
+        model = DQN("MlpPolicy", env, seed=seed, **FLAT_DQN)
     callback = OptimalityCallback(eval_env, target, args)
     start = time.perf_counter()
     model.learn(args.max_steps, callback=callback)
     return {
         "method": method,
         "env": ENV_ID,
+        "seed": seed,
         "steps_to_optimal": callback.first_optimal,
         "steps_trained": model.num_timesteps,
         "optimal_mean_return": round(target, 3),
@@ -157,16 +159,19 @@ def main(args: Args) -> None:
     target = optimal_mean(args.eval_games)
     print(f"optimal mean return over seeds 0-{args.eval_games - 1}: {target:.3f}")
     results = []
-    for method in ("prl-dqn", "dqn"):
-        result = run(method, args, target)
-        results.append(result)
-        print(
-            f"{method}: optimal after {result['steps_to_optimal']} steps "
-            f"(trained {result['steps_trained']}, final mean return "
-            f"{result['final_mean_return']}, {result['train_wall_s']} s)"
-        )
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for seed in (int(s) for s in args.seeds.split(",")):
+        for method in ("prl-dqn", "dqn"):
+            result = run(method, seed, args, target)
+            results.append(result)
+            # written after every run, so a crash keeps the runs before it
+            out.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+            print(
+                f"{method} seed {seed}: optimal after {result['steps_to_optimal']} steps "
+                f"(trained {result['steps_trained']}, final mean return "
+                f"{result['final_mean_return']}, {result['train_wall_s']} s)"
+            )
     print(f"wrote {args.out}; args {asdict(args)}")
 
 

@@ -172,10 +172,12 @@ def test_the_plan_from_the_start_is_the_route_the_path_takes(replay: Replay) -> 
     take_key = moves.index(["take-key", "left-ladder-top"])
     to_key = [m[2] for m in moves[:take_key] if m[0] == "move"]
     assert ["start-platform", *to_key] == ROUTE_TO_KEY
-    # The goal is an opened door, either one: both are two steps from the start
-    # platform, and the tie goes to the first by name, the left door.
-    assert [a.name for a in plan.actions[-2:]] == [
-        "(move start-platform left-door)",
+    # The goal is an opened door, either one: both are three steps from the start
+    # platform (the jump onto its ledge, the walk, the door), and the tie goes to the
+    # first by name, the left door.
+    assert [a.name for a in plan.actions[-3:]] == [
+        "(move start-platform left-ledge)",
+        "(move left-ledge left-door)",
         "(open-door left-door)",
     ]
     assert {"(door-open right-door)", "(a-door-open)"} <= set(replay.ram_atoms[DOOR_STEP + 1])
@@ -234,6 +236,26 @@ def test_take_key_is_one_jump_from_the_left_platform(
     assert on_left_platform(ale.getRAM())
 
 
+@pytest.mark.parametrize(("steps_left", "lands"), [(0, False), (1, False), (2, True), (3, True)])
+@pytest.mark.parametrize("detector", ["ram", "pixels"])
+def test_the_jump_onto_the_left_ledge_is_its_own_place(
+    detector: str, steps_left: int, lands: bool
+) -> None:
+    """From the start, walk left a little and jump left: from x 69 or 65 the player lands
+    on the left ledge, and walking on reaches the door; from x 77 or 73 the jump falls
+    short into the gap, a death that reaches neither."""
+    env = base_env()
+    env.reset(seed=PATH["seed"])
+    atoms = MontezumaAtoms(detector)
+    seen = [place(atoms(env))]
+    for action in [4] * steps_left + [12] + [4] * 10:  # LEFT, LEFTFIRE, LEFT...
+        env.step(action)
+        seen.append(place(atoms(env)))
+    env.close()
+    route = collapse(seen)
+    assert route == (["start-platform", "left-ledge", "left-door"] if lands else ["start-platform"])
+
+
 @pytest.mark.parametrize("detector", ["ram", "pixels"])
 def test_a_lost_life_shows_as_dead_then_respawns_with_the_key(detector: str) -> None:
     """Walk off the left platform after taking the key: a fatal fall to the floor."""
@@ -260,7 +282,8 @@ def test_a_lost_life_shows_as_dead_then_respawns_with_the_key(detector: str) -> 
     assert during.actions[0].name == "(respawn left-ladder-top start-platform)"
     after = PyperplanPlanner().solve(task, task.state(respawned))
     assert [a.name for a in after.actions] == [
-        "(move start-platform left-door)",
+        "(move start-platform left-ledge)",
+        "(move left-ledge left-door)",
         "(open-door left-door)",
     ]
 
@@ -464,7 +487,7 @@ def test_the_stored_path_through_the_prl_wrapper_reaches_the_goal(detector: str)
     env = make_montezuma_env(detector=detector, ale_kwargs={"repeat_action_probability": 0.0})
     _, info = env.reset(seed=PATH["seed"])
     assert info["subgoal"] == "(move start-platform rope)"
-    assert len(info["plan"]) == 19
+    assert len(info["plan"]) == 20
     assert "(take-key left-ladder-top)" in info["plan"]
     outcomes, game_over = [], False
     for action in [*PATH["actions"], 0]:  # the screen shows the open door a step late
@@ -478,9 +501,10 @@ def test_the_stored_path_through_the_prl_wrapper_reaches_the_goal(detector: str)
             env.reset()
     assert game_over and info["is_success"]
     assert info["game_episode"]["r"] == 400.0
-    # One controller episode per subgoal, but where the path takes the right door and
-    # the plan the left one (a tie): that is a deviation, a replan, and the right door.
-    assert outcomes == ["achieved"] * 17 + ["deviated", "achieved"]
+    # One controller episode per subgoal, but where the path jumps onto the right ledge
+    # and the plan onto the left one (a tie): that is a deviation, a replan, the walk to
+    # the right door and the door.
+    assert outcomes == ["achieved"] * 17 + ["deviated", "achieved", "achieved"]
 
 
 def test_the_prl_id_takes_ales_own_keywords_as_gym_make_ale_does() -> None:

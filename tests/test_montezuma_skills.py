@@ -52,15 +52,15 @@ def sticky(harness: ModuleType) -> Iterator[tuple[Any, list[Any]]]:
 def test_the_kth_start_begins_the_plans_kth_subgoal(sticky: tuple[Any, list[Any]]) -> None:
     _, starts = sticky
     plan = list(starts[0].snapshot.plan_names)  # the whole plan, from the game's start
-    assert len(plan) == 19
+    assert len(plan) == 20
     assert [s.subgoal for s in starts] == plan
-    assert [s.index for s in starts] == list(range(19))
+    assert [s.index for s in starts] == list(range(20))
     assert starts[0].subgoal == "(move start-platform rope)"
     assert starts[-1].subgoal == "(open-door left-door)"  # reached by the detour
     assert all(a.step < b.step for a, b in itertools.pairwise(starts))
 
 
-@pytest.mark.parametrize("k", [0, 7, 18])
+@pytest.mark.parametrize("k", [0, 7, 19])
 def test_a_restored_start_is_the_replays_emulator_at_that_subgoal(
     harness: ModuleType, sticky: tuple[Any, list[Any]], k: int
 ) -> None:
@@ -118,7 +118,7 @@ def test_a_success_that_ends_the_game_leaves_the_next_attempt_at_the_door(
     """StartFrom only restores: opening the door ends the PRL game (the planning goal),
     not the ALE one, so Monitor must not ask for a real reset before the next attempt."""
     env, starts = sticky
-    skill = harness.StartFrom(env, starts[18])
+    skill = harness.StartFrom(env, starts[19])
     skill.reset(seed=0)
     ends = []
     for _ in range(10):
@@ -131,14 +131,14 @@ def test_a_success_that_ends_the_game_leaves_the_next_attempt_at_the_door(
     assert any(ends)  # some attempts opened the door and so ended the game
     _, info = skill.reset()
     assert info["subgoal"] == "(open-door left-door)"
-    np.testing.assert_array_equal(env.unwrapped.ale.getRAM(), starts[18].ram)
+    np.testing.assert_array_equal(env.unwrapped.ale.getRAM(), starts[19].ram)
 
 
 def test_main_writes_a_record_per_skill(harness: ModuleType, tmp_path: Path) -> None:
     """A tiny run of the last skill (an untrained net often opens the door already)."""
     out = tmp_path / "skills.json"
     args = harness.Args(
-        skills="18",
+        skills="19",
         max_steps_per_skill=600,
         eval_freq=300,
         eval_attempts=3,
@@ -150,7 +150,7 @@ def test_main_writes_a_record_per_skill(harness: ModuleType, tmp_path: Path) -> 
     records = harness.main(args)
     assert json.loads(out.read_text()) == records
     (record,) = records
-    assert record["index"] == 18 and record["subgoal"] == "(open-door left-door)"
+    assert record["index"] == 19 and record["subgoal"] == "(open-door left-door)"
     assert 0 < record["steps"] <= 600 and record["command"].startswith("python benchmarks/")
     assert (record["steps_to_90"] is None) == (record["best_greedy"] < 0.9)
     assert out.with_suffix(".csv").read_text().startswith("index,subgoal,")

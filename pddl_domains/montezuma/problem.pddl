@@ -8,7 +8,7 @@
 (define (problem montezuma-room-1)
   (:domain montezuma)
   (:objects
-    start-platform
+    start-platform left-ledge right-ledge
     middle-ladder-bottom left-conveyor right-conveyor rope
     right-ladder-top right-ladder-bottom lower-right-floor
     lower-left-floor left-ladder-bottom left-ladder-top - place
@@ -26,11 +26,18 @@
     (adjacent middle-ladder-bottom start-platform)
     ; jump right from the middle of the start platform: the player falls onto the rope
     (adjacent start-platform rope)
-    ; jump across the gap onto a top ledge, walk to its door (and back)
-    (adjacent start-platform left-door)
-    (adjacent left-door start-platform)
-    (adjacent start-platform right-door)
-    (adjacent right-door start-platform)
+    ; jump across the gap onto a top ledge (and back), then walk to its door: two
+    ; subgoals, since the jump is the hard part (a random policy lands on the left ledge
+    ; in about 2% of its attempts from the top of the middle ladder, and from there
+    ; walks to the door in about 30%)
+    (adjacent start-platform left-ledge)
+    (adjacent left-ledge start-platform)
+    (adjacent left-ledge left-door)
+    (adjacent left-door left-ledge)
+    (adjacent start-platform right-ledge)
+    (adjacent right-ledge start-platform)
+    (adjacent right-ledge right-door)
+    (adjacent right-door right-ledge)
     ; the conveyors either side of the middle ladder's foot
     (adjacent middle-ladder-bottom left-conveyor)
     (adjacent left-conveyor middle-ladder-bottom)

@@ -82,8 +82,13 @@ PLACES: dict[str, Rect] = {
     # (190, 188) and a jump's last (195, 196) are left out. Checked by
     # benchmarks/montezuma_detector_agreement.py (random play, deaths and respawns).
     # The top floor. Start platform: walkable x 65..89; jump right from x 77 to catch the
-    # rope, from x 81 to land on the right ledge (x 100), from x 69 onto the left ledge.
+    # rope, from x 81 to land on the right ledge (x 100), from x 65..69 onto the left
+    # ledge (x 43..47; from x 73 or 77 the jump falls short, into the gap).
     "start-platform": (60, 234, 94, 237),
+    # The ledges beyond the gaps, up to their doors: the left one ends at x 50, a jump's
+    # arc over either gap never passes y 234..237.
+    "left-ledge": (37, 234, 51, 237),
+    "right-ledge": (99, 234, 119, 237),
     # The doors block the player at x 24 and x 130 until it holds the key.
     "left-door": (18, 234, 36, 237),
     "right-door": (120, 234, 140, 237),
