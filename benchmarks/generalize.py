@@ -1,9 +1,11 @@
 """Zero-shot generalisation: train on some layouts, test on unseen ones and larger grids.
 
-The study the PRL paper leaves as future work, on MiniGrid DoorKey. Each method trains
-once, with one budget of agent steps, on a set of small layouts (by default DoorKey-5x5
-and 6x6, seeds 0-199), and is then played with no further training on held-out seeds of
-the same sizes and on larger grids (8x8, 16x16):
+The study the PRL paper leaves as future work, on MiniGrid DoorKey (``--env doorkey``),
+KeyCorridor and UnlockPickup. Each method trains once, with one budget of agent steps, on
+a set of small layouts (by default DoorKey-5x5 and 6x6, seeds 0-199; KeyCorridorS3R1 and
+S3R2), and is then played with no further training on held-out seeds of the same sizes
+and on larger grids (DoorKey 8x8 and 16x16; KeyCorridorS3R3 and S4R3; UnlockPickup has
+one size, so unseen seeds only):
 
 - ``prl-dqn``: SB3's DQN under PlannerGuidedWrapper (planner subgoals, intrinsic reward);
 - ``dqn``: SB3's DQN on the same observation with the game's own (extrinsic) reward;
@@ -67,9 +69,10 @@ GAMMAS: dict[str, float] = {"prl-dqn": 0.95, "hdqn": 0.95, "dqn": 0.99}
 class GeneralizeConfig:
     """One study: what to train on, what to test on, which methods, what budget."""
 
-    train_sizes: tuple[int, ...] = (5, 6)
+    env: str = "doorkey"  # a key of FAMILIES
+    train_sizes: tuple[int | str, ...] = (5, 6)  # the family's variants (DoorKey: sizes)
     train_seeds: tuple[int, int] = (0, 200)  # range(start, stop)
-    test_sizes: tuple[int, ...] = (5, 6, 8, 16)
+    test_sizes: tuple[int | str, ...] = (5, 6, 8, 16)
     test_seeds: tuple[int, int] = (1000, 1100)
     methods: tuple[str, ...] = METHODS
     steps: int = 100_000
@@ -81,12 +84,92 @@ class GeneralizeConfig:
     plot: str | None = "benchmarks/results/generalization.png"
     command: str = ""
 
-    def train_set(self) -> str:
-        sizes = "+".join(f"{s}x{s}" for s in self.train_sizes)
-        return f"DoorKey-{sizes} seeds {_seed_range(self.train_seeds)}"
+    @property
+    def family(self) -> Family:
+        if self.env not in FAMILIES:
+            raise ValueError(f"unknown env {self.env!r}; choose from {sorted(FAMILIES)}")
+        return FAMILIES[self.env]
 
-    def test_set(self, size: int) -> str:
-        return f"DoorKey-{size}x{size} seeds {_seed_range(self.test_seeds)}"
+    def train_set(self) -> str:
+        variants = "+".join(self.family.variant(v) for v in self.train_sizes)
+        return f"{self.family.prefix}{variants} seeds {_seed_range(self.train_seeds)}"
+
+    def test_set(self, size: int | str) -> str:
+        variant = self.family.variant(size)
+        return f"{self.family.prefix}{variant} seeds {_seed_range(self.test_seeds)}"
+
+
+@dataclass(frozen=True)
+class Family:
+    """A MiniGrid task family: its ids, its PRL env maker, how its variants are named.
+
+    :param name: the record's ``env`` field, e.g. ``"MiniGrid-DoorKey"``.
+    :param prefix: what train and test sets start with, e.g. ``"DoorKey-"``.
+    :param variant: a variant (DoorKey: a size; KeyCorridor: ``"S3R1"``) as it is written
+        in a train or test set, e.g. ``5`` -> ``"5x5"``.
+    :param env_id: a variant's MiniGrid id.
+    :param make_prl: ``make(env_id, seeds=..., max_subgoal_steps=...)``: the PRL env.
+    :param train: the variants trained on by default (``--train-sizes``).
+    :param test: the variants tested by default (``--test-sizes``).
+    """
+
+    name: str
+    prefix: str
+    variant: Callable[[int | str], str]
+    env_id: Callable[[int | str], str]
+    make_prl: Callable[..., gym.Env]
+    train: str
+    test: str
+
+
+def _doorkey_prl(env_id: str, **kwargs: Any) -> gym.Env:
+    from sb3_prl.envs.minigrid_doorkey import make_doorkey_prl_env
+
+    return make_doorkey_prl_env(env_id=env_id, **kwargs)
+
+
+def _keycorridor_prl(env_id: str, **kwargs: Any) -> gym.Env:
+    from sb3_prl.envs.minigrid_keycorridor import make_keycorridor_prl_env
+
+    return make_keycorridor_prl_env(env_id, **kwargs)
+
+
+def _unlockpickup_prl(env_id: str, **kwargs: Any) -> gym.Env:
+    from sb3_prl.envs.minigrid_unlockpickup import make_unlockpickup_prl_env
+
+    return make_unlockpickup_prl_env(env_id, **kwargs)
+
+
+FAMILIES: dict[str, Family] = {
+    "doorkey": Family(
+        "MiniGrid-DoorKey",
+        "DoorKey-",
+        lambda v: f"{v}x{v}",
+        lambda v: f"MiniGrid-DoorKey-{v}x{v}-v0",
+        _doorkey_prl,
+        train="5,6",
+        test="5,6,8,16",
+    ),
+    "keycorridor": Family(
+        "MiniGrid-KeyCorridor",
+        "KeyCorridor",
+        str,  # S3R1, ..., S6R3
+        lambda v: f"MiniGrid-KeyCorridor{v}-v0",
+        _keycorridor_prl,
+        train="S3R1,S3R2",
+        test="S3R1,S3R2,S3R3,S4R3",
+    ),
+    "unlockpickup": Family(
+        "MiniGrid-UnlockPickup",
+        "UnlockPickup",
+        lambda v: "",  # one size: the variant is a placeholder
+        lambda v: "MiniGrid-UnlockPickup-v0",
+        _unlockpickup_prl,
+        train="",
+        test="",
+    ),
+}
+"""The families the study runs on (``--env``)."""
 
 
 def _seed_range(seeds: tuple[int, int]) -> str:
@@ -102,19 +185,20 @@ def parse_seed_range(text: str) -> tuple[int, int]:
     return first, last + 1
 
 
-def _prl_env(size: int, config: GeneralizeConfig, seeds: Sequence[int] | None) -> gym.Env:
-    from sb3_prl.envs.minigrid_doorkey import make_doorkey_prl_env
-
-    return make_doorkey_prl_env(size, seeds=seeds, max_subgoal_steps=config.max_subgoal_steps)
-
-
-def _flat_env(size: int, config: GeneralizeConfig, seeds: Sequence[int] | None) -> gym.Env:
-    from sb3_prl.envs.minigrid_base import make_base_env, minigrid_env_id
-
-    return make_base_env(minigrid_env_id("DoorKey", size), seeds=seeds)
+def _prl_env(size: int | str, config: GeneralizeConfig, seeds: Sequence[int] | None) -> gym.Env:
+    family = config.family
+    return family.make_prl(
+        family.env_id(size), seeds=seeds, max_subgoal_steps=config.max_subgoal_steps
+    )
 
 
-ENV_MAKERS: dict[str, Callable[[int, GeneralizeConfig, Sequence[int] | None], gym.Env]] = {
+def _flat_env(size: int | str, config: GeneralizeConfig, seeds: Sequence[int] | None) -> gym.Env:
+    from sb3_prl.envs.minigrid_base import make_base_env
+
+    return make_base_env(config.family.env_id(size), seeds=seeds)
+
+
+ENV_MAKERS: dict[str, Callable[[int | str, GeneralizeConfig, Sequence[int] | None], gym.Env]] = {
     "prl-dqn": _prl_env,
     "hdqn": _prl_env,
     "dqn": _flat_env,
@@ -126,7 +210,7 @@ def train_method(method: str, config: GeneralizeConfig) -> tuple[BaseAlgorithm, 
     make = ENV_MAKERS[method]
     seeds = range(*config.train_seeds)
 
-    def env_of(size: int) -> Callable[[], gym.Env]:
+    def env_of(size: int | str) -> Callable[[], gym.Env]:
         return lambda: make(size, config, seeds)
 
     venv = DummyVecEnv([env_of(size) for size in config.train_sizes])
@@ -169,7 +253,7 @@ class EpsilonGreedy:
 
 
 def evaluate_method(
-    method: str, model: BaseAlgorithm, size: int, config: GeneralizeConfig, epsilon: float
+    method: str, model: BaseAlgorithm, size: int | str, config: GeneralizeConfig, epsilon: float
 ) -> dict[str, float]:
     """Play the test seeds of ``size`` once each: success rate, reward, game length."""
     env = ENV_MAKERS[method](size, config, None)
@@ -209,7 +293,7 @@ def run_generalization(
             greedy = evaluate_method(method, model, size, config, 0.0) if config.epsilon else result
             record = {
                 "method": method,
-                "env": "MiniGrid-DoorKey",
+                "env": config.family.name,
                 "train_set": config.train_set(),
                 "test_set": config.test_set(size),
                 "success_rate": result["success_rate"],
@@ -229,7 +313,7 @@ def run_generalization(
                 f"  {record['test_set']}: success {record['success_rate']:.0%} "
                 f"(greedy {record['greedy_success_rate']:.0%})"
             )
-    write_results(records, config)
+        write_results(records, config)  # after every method: a crash keeps the ones before
     return records
 
 
@@ -237,9 +321,21 @@ def write_results(records: list[dict[str, Any]], config: GeneralizeConfig) -> No
     """The JSON list of records, and the PNG plot unless ``config.plot`` is None."""
     out = Path(config.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(records, indent=2) + "\n", encoding="utf-8")
+    kept = []
+    if out.exists():  # other studies' records stay: seeds, envs, train sets, budgets
+        ours = {_record_key(r) for r in records}
+        kept = [r for r in json.loads(out.read_text()) if _record_key(r) not in ours]
+    tmp = out.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps([*kept, *records], indent=2) + "\n", encoding="utf-8")
+    tmp.replace(out)
     if config.plot:
         plot_results(records, Path(config.plot))
+
+
+def _record_key(record: dict[str, Any]) -> tuple[Any, ...]:
+    """What one record measures: a rerun of the same replaces it."""
+    fields = ("method", "env", "train_set", "test_set", "seed", "steps")
+    return tuple(record.get(f) for f in fields)
 
 
 def format_table(records: list[dict[str, Any]]) -> str:
@@ -291,13 +387,21 @@ def plot_results(records: list[dict[str, Any]], out: Path) -> None:
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="generalize",
-        description="train on small DoorKey layouts, test zero-shot on unseen/larger ones",
+        description="train on small MiniGrid layouts, test zero-shot on unseen/larger ones",
     )
     parser.add_argument("--steps", type=int, default=100_000, help="agent steps per method")
     parser.add_argument("--methods", default="prl-dqn,dqn,hdqn", help="comma-separated")
-    parser.add_argument("--train-sizes", default="5,6", help="DoorKey sizes, comma-separated")
+    parser.add_argument("--env", default="doorkey", choices=sorted(FAMILIES))
+    parser.add_argument(
+        "--train-sizes",
+        default=None,
+        help="variants, comma-separated: DoorKey sizes (default 5,6), KeyCorridor ones "
+        "(default S3R1,S3R2); UnlockPickup has one",
+    )
     parser.add_argument("--train-seeds", default="0-199", help="layout seeds, inclusive")
-    parser.add_argument("--test-sizes", default="5,6,8,16")
+    parser.add_argument(
+        "--test-sizes", default=None, help="default 5,6,8,16; KeyCorridor S3R1,S3R2,S3R3,S4R3"
+    )
     parser.add_argument("--test-seeds", default="1000-1099", help="one game per seed")
     parser.add_argument("--seed", type=int, default=0, help="training seed")
     parser.add_argument(
@@ -316,13 +420,19 @@ def main(argv: Sequence[str] | None = None, prog: str = "python benchmarks/gener
     args = _parser().parse_args(argv)
     torch.set_num_threads(1)  # small networks: one thread is faster than contended cores
 
-    def sizes(text: str) -> tuple[int, ...]:
-        return tuple(int(part) for part in text.split(",") if part)
+    family = FAMILIES[args.env]
+    train = family.train if args.train_sizes is None else args.train_sizes
+    test = family.test if args.test_sizes is None else args.test_sizes
+
+    def sizes(text: str) -> tuple[int | str, ...]:
+        parts = [part for part in text.split(",") if part] or [""]
+        return tuple(int(part) if part.isdigit() else part for part in parts)
 
     config = GeneralizeConfig(
-        train_sizes=sizes(args.train_sizes),
+        env=args.env,
+        train_sizes=sizes(train),
         train_seeds=parse_seed_range(args.train_seeds),
-        test_sizes=sizes(args.test_sizes),
+        test_sizes=sizes(test),
         test_seeds=parse_seed_range(args.test_seeds),
         methods=tuple(m for m in args.methods.split(",") if m),
         steps=args.steps,
@@ -331,9 +441,9 @@ def main(argv: Sequence[str] | None = None, prog: str = "python benchmarks/gener
         out=args.out,
         plot=None if args.no_plot else args.plot,
         command=(
-            f"{prog} --steps {args.steps} --methods {args.methods} "
-            f"--train-sizes {args.train_sizes} --train-seeds {args.train_seeds} "
-            f"--test-sizes {args.test_sizes} --test-seeds {args.test_seeds} --seed {args.seed} "
+            f"{prog} --env {args.env} --steps {args.steps} --methods {args.methods} "
+            f"--train-sizes '{train}' --train-seeds {args.train_seeds} "
+            f"--test-sizes '{test}' --test-seeds {args.test_seeds} --seed {args.seed} "
             f"--epsilon {args.epsilon}"
         ),
     )

@@ -146,8 +146,8 @@ def _build_parser() -> argparse.ArgumentParser:
 
     general = commands.add_parser(
         "generalize",
-        help="the zero-shot DoorKey study of benchmarks/generalize.py (a source checkout's); "
-        "its own --help lists the options",
+        help="the zero-shot MiniGrid study (DoorKey, KeyCorridor, UnlockPickup) of "
+        "benchmarks/generalize.py (a source checkout's); its own --help lists the options",
         add_help=False,
     )
     general.add_argument("generalize_args", nargs=argparse.REMAINDER, help="its options")

@@ -492,7 +492,35 @@ def test_generalize_smoke_run_writes_records_table_and_plot(tmp_path: Any, capsy
         assert record["test_set"] in ("DoorKey-5x5 seeds 1000-1001", "DoorKey-8x8 seeds 1000-1001")
         assert record["episodes"] == 2 and record["steps"] == 200
         assert record["success_rate"] in (0.0, 0.5, 1.0)  # a rate of two games
-        assert record["command"].startswith("sb3-prl generalize --steps 200")
+        assert record["command"].startswith("sb3-prl generalize --env doorkey --steps 200")
     assert plot.stat().st_size > 0
     assert "| DoorKey-8x8 seeds 1000-1001 |" in capsys.readouterr().out
     assert generalize_benchmark().format_table(records).count("\n") == 3
+
+
+@pytest.mark.parametrize(
+    ("env", "variants", "test_sets"),
+    [
+        (
+            "keycorridor",
+            ["--train-sizes", "S3R1", "--test-sizes", "S3R1,S4R3"],
+            ["KeyCorridorS3R1 seeds 1000-1000", "KeyCorridorS4R3 seeds 1000-1000"],
+        ),
+        ("unlockpickup", [], ["UnlockPickup seeds 1000-1000"]),
+    ],
+)
+def test_the_study_runs_on_the_other_families_and_keeps_earlier_records(
+    tmp_path: Any, env: str, variants: list[str], test_sets: list[str]
+) -> None:
+    out = tmp_path / "generalization.json"
+    for seed in ("0", "1"):  # a second training seed adds records, the first stay
+        args = ["--env", env, "--steps", "100", "--methods", "prl-dqn", *variants]
+        args += ["--train-seeds", "0-1", "--test-seeds", "1000", "--seed", seed]
+        assert generalize_benchmark().main([*args, "--out", str(out), "--no-plot"]) == 0
+    records = json.loads(out.read_text())
+    assert [(r["seed"], r["test_set"]) for r in records] == [
+        (seed, test) for seed in (0, 1) for test in test_sets
+    ]
+    assert {r["env"] for r in records} == {
+        f"MiniGrid-{dict(keycorridor='KeyCorridor', unlockpickup='UnlockPickup')[env]}"
+    }
