@@ -86,6 +86,7 @@ class Args:
     focus: str = "plan"  # curriculum: restore subgoals of real-reset plans ("plan") or "all"
     timeout_terminates: bool = False  # a subgoal timeout is a failure, not a truncation
     n_steps: int = 1  # n-step returns (sb3_prl.buffers.DictNStepReplayBuffer) when > 1
+    step_penalty: float = 0.0  # PRL methods: subtracted from the intrinsic reward every step
     eval_freq: int = 25_000
     eval_games: int = 10
     final_eval_games: int = 100
@@ -112,6 +113,7 @@ def make_env(method: str, protocol: str, args: Args, *, evaluation: bool = False
     }
     if method != "dqn":
         common["timeout_terminates"] = args.timeout_terminates
+        common["step_penalty"] = args.step_penalty
     if method == "dqn":
         # The same game and observation, extrinsic reward only, one game per episode;
         # the wrapper is kept only to end the game at the door as PRL's games end.
