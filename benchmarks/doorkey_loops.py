@@ -34,7 +34,7 @@ from minigrid.minigrid_env import MiniGridEnv
 from stable_baselines3 import DQN
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from generalize import GeneralizeConfig, _prl_env, train_method
+from generalize import GeneralizeConfig, _prl_env, method_gamma, train_method
 
 from sb3_prl.envs.minigrid_base import LEFT, RIGHT
 from sb3_prl.wrapper import find_prl_wrapper
@@ -77,7 +77,7 @@ def play(model: Any, env: Any, seed: int, limit: int) -> dict[str, Any]:
             cycle = actions[seen[state] :]
             loop = {"step": step, "subgoal": info["subgoal"], "cycle": cycle_kind(cycle)}
             loop["length"] = len(cycle)
-        seen[state] = step
+        seen[state] = len(actions)  # where the cycle would begin in this attempt
         actions.append(action)
         obs, _, terminated, truncated, info = env.step(action)
         if "game_episode" in info:
@@ -89,18 +89,31 @@ def play(model: Any, env: Any, seed: int, limit: int) -> dict[str, Any]:
     return {"seed": seed, "success": False, "loop": loop}
 
 
+def portable_args(argv: list[str]) -> list[str]:
+    """The arguments with file paths cut to their names: a record names no machine."""
+    return [Path(a).name if "/" in a else a for a in argv]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0, help="training seed")
     parser.add_argument("--steps", type=int, default=150_000)
     parser.add_argument("--size", type=int, default=8, help="test DoorKey size")
+    parser.add_argument("--near", type=int, default=3, help="the observation's one-hot window")
+    parser.add_argument("--gamma", type=float, default=None, help="PRL-DQN's gamma (0.95)")
     parser.add_argument("--test-seeds", default="1000-1099")
     parser.add_argument("--model", default=None, help="a saved PRL-DQN zip instead of training")
     parser.add_argument("--save", default=None, help="save the trained model here")
     parser.add_argument("--out", default="benchmarks/results/doorkey_loops.json")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    config = GeneralizeConfig(methods=("prl-dqn",), steps=args.steps, seed=args.seed)
+    config = GeneralizeConfig(
+        methods=("prl-dqn",),
+        steps=args.steps,
+        seed=args.seed,
+        near=args.near,
+        prl_gamma=args.gamma,
+    )
     if args.model:
         model = DQN.load(args.model, device="cpu")
     else:
@@ -118,17 +131,23 @@ def main() -> None:
     record = {
         "seed": args.seed,
         "steps": args.steps,
+        "observation": f"EgocentricFeatures(near={args.near})",
+        "gamma": method_gamma("prl-dqn", config),
         "test_set": f"DoorKey-{args.size}x{args.size} seeds {args.test_seeds}",
         "greedy_success_rate": 1 - len(failed) / len(games),
         "failed": len(failed),
         "cycle_kinds": dict(kinds.most_common()),
         "loop_subgoals": dict(subgoals.most_common()),
         "games": games,
-        "command": "python benchmarks/doorkey_loops.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/doorkey_loops.py " + " ".join(portable_args(sys.argv[1:])),
     }
     out = Path(args.out)
     records = json.loads(out.read_text()) if out.exists() else []
-    records = [r for r in records if (r["seed"], r["test_set"]) != (args.seed, record["test_set"])]
+
+    def key(r: dict[str, Any]) -> tuple[Any, ...]:
+        return (r["seed"], r["test_set"], r.get("observation"), r["steps"], r.get("gamma", 0.95))
+
+    records = [r for r in records if key(r) != key(record)]
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps([*records, record], indent=2) + "\n", encoding="utf-8")
     print(f"greedy success {record['greedy_success_rate']:.0%}; failed {len(failed)}")

@@ -78,6 +78,8 @@ class GeneralizeConfig:
     steps: int = 100_000
     seed: int = 0
     max_subgoal_steps: int = 100
+    near: int = 3  # the observation's one-hot window around the agent (EgocentricFeatures)
+    prl_gamma: float | None = None  # PRL-DQN's and h-DQN's gamma instead of GAMMAS
     epsilon: float = 0.05
     hyperparams: dict[str, Any] = field(default_factory=lambda: dict(DOORKEY_DQN))
     out: str = "benchmarks/results/generalization.json"
@@ -188,14 +190,17 @@ def parse_seed_range(text: str) -> tuple[int, int]:
 def _prl_env(size: int | str, config: GeneralizeConfig, seeds: Sequence[int] | None) -> gym.Env:
     family = config.family
     return family.make_prl(
-        family.env_id(size), seeds=seeds, max_subgoal_steps=config.max_subgoal_steps
+        family.env_id(size),
+        seeds=seeds,
+        max_subgoal_steps=config.max_subgoal_steps,
+        near=config.near,
     )
 
 
 def _flat_env(size: int | str, config: GeneralizeConfig, seeds: Sequence[int] | None) -> gym.Env:
     from sb3_prl.envs.minigrid_base import make_base_env
 
-    return make_base_env(config.family.env_id(size), seeds=seeds)
+    return make_base_env(config.family.env_id(size), seeds=seeds, near=config.near)
 
 
 ENV_MAKERS: dict[str, Callable[[int | str, GeneralizeConfig, Sequence[int] | None], gym.Env]] = {
@@ -203,6 +208,13 @@ ENV_MAKERS: dict[str, Callable[[int | str, GeneralizeConfig, Sequence[int] | Non
     "hdqn": _prl_env,
     "dqn": _flat_env,
 }
+
+
+def method_gamma(method: str, config: GeneralizeConfig) -> float:
+    """GAMMAS' value for ``method``, or ``config.prl_gamma`` for the PRL methods."""
+    if config.prl_gamma is not None and method != "dqn":
+        return config.prl_gamma
+    return GAMMAS[method]
 
 
 def train_method(method: str, config: GeneralizeConfig) -> tuple[BaseAlgorithm, float]:
@@ -214,7 +226,7 @@ def train_method(method: str, config: GeneralizeConfig) -> tuple[BaseAlgorithm, 
         return lambda: make(size, config, seeds)
 
     venv = DummyVecEnv([env_of(size) for size in config.train_sizes])
-    params = {**config.hyperparams, "gamma": GAMMAS[method]}
+    params = {**config.hyperparams, "gamma": method_gamma(method, config)}
     if method == "hdqn":
         model: BaseAlgorithm = HDQN("MultiInputPolicy", venv, seed=config.seed, **params)
     else:
@@ -305,6 +317,8 @@ def run_generalization(
                 "seed": config.seed,
                 "train_wall_s": round(wall_s, 1),
                 "evaluation": f"epsilon-greedy, epsilon={config.epsilon}",
+                "observation": f"EgocentricFeatures(near={config.near})",
+                "gamma": method_gamma(method, config),
                 "greedy_success_rate": greedy["success_rate"],
                 "greedy_mean_reward": round(greedy["mean_reward"], 4),
             }
@@ -334,8 +348,8 @@ def write_results(records: list[dict[str, Any]], config: GeneralizeConfig) -> No
 
 def _record_key(record: dict[str, Any]) -> tuple[Any, ...]:
     """What one record measures: a rerun of the same replaces it."""
-    fields = ("method", "env", "train_set", "test_set", "seed", "steps")
-    return tuple(record.get(f) for f in fields)
+    fields = ("method", "env", "train_set", "test_set", "seed", "steps", "observation")
+    return (*(record.get(f) for f in fields), record.get("gamma", GAMMAS[record["method"]]))
 
 
 def format_table(records: list[dict[str, Any]]) -> str:
@@ -405,6 +419,12 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--test-seeds", default="1000-1099", help="one game per seed")
     parser.add_argument("--seed", type=int, default=0, help="training seed")
     parser.add_argument(
+        "--near", type=int, default=3, help="side of the observation's one-hot window (odd)"
+    )
+    parser.add_argument(
+        "--prl-gamma", type=float, default=None, help="PRL-DQN's and h-DQN's gamma (0.95)"
+    )
+    parser.add_argument(
         "--epsilon", type=float, default=0.05, help="random actions in tests (0: greedy)"
     )
     parser.add_argument("--out", default="benchmarks/results/generalization.json")
@@ -437,6 +457,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "python benchmarks/gener
         methods=tuple(m for m in args.methods.split(",") if m),
         steps=args.steps,
         seed=args.seed,
+        near=args.near,
+        prl_gamma=args.prl_gamma,
         epsilon=args.epsilon,
         out=args.out,
         plot=None if args.no_plot else args.plot,
@@ -444,7 +466,9 @@ def main(argv: Sequence[str] | None = None, prog: str = "python benchmarks/gener
             f"{prog} --env {args.env} --steps {args.steps} --methods {args.methods} "
             f"--train-sizes '{train}' --train-seeds {args.train_seeds} "
             f"--test-sizes '{test}' --test-seeds {args.test_seeds} --seed {args.seed} "
-            f"--epsilon {args.epsilon}"
+            f"--near {args.near} "
+            + (f"--prl-gamma {args.prl_gamma} " if args.prl_gamma is not None else "")
+            + f"--epsilon {args.epsilon}"
         ),
     )
     records = run_generalization(config)
