@@ -1,14 +1,15 @@
 """Why greedy policies fail on unseen DoorKey layouts: every failed game, classified.
 
-MiniGrid is deterministic and so is a greedy policy. Within one attempt at a subgoal the
-wrapper's observation is a function of the grid state (the agent's cell, heading, what it
-carries, the door) and the subgoal, so the first time that state repeats inside an
-attempt the agent is in a cycle it cannot leave until the attempt's step limit ends it;
-the replan then asks for the same subgoal from a state it has already looped in. This
+MiniGrid is deterministic and so is a greedy policy. The wrapper's observation is a
+function of the grid state (the agent's cell, heading, what it carries, the door) and
+the subgoal, so the first time that pair repeats in a game the agent is in a cycle it
+cannot leave but by a subgoal's step limit, after which the replan asks for the same
+subgoal from a state it has already looped in. (A cycle may span attempts: turning to
+face the key ends one, turning away ends the next.) This
 script trains PRL-DQN the way benchmarks/generalize.py does (or loads a saved model),
 plays the test layouts greedily and reports, per failed game:
 
-- ``loop``: a state repeated inside one attempt; the cycle's actions (``left,right``:
+- ``loop``: a state repeated; the cycle's actions (``left,right``:
   the agent turns back and forth; ``forward``: it walks into a wall, or a closed door)
   and the subgoal it was trying;
 - ``no-loop``: the game ended (its step limit) without a repeated state: the agent
@@ -83,9 +84,7 @@ def play(model: Any, env: Any, seed: int, limit: int) -> dict[str, Any]:
         if "game_episode" in info:
             return {"seed": seed, "success": bool(info["is_success"]), "loop": loop}
         if terminated or truncated:
-            seen.clear()  # a new attempt: its states are new again
-            actions.clear()
-            obs, info = env.reset()
+            obs, info = env.reset()  # the next attempt of the same game
     return {"seed": seed, "success": False, "loop": loop}
 
 

@@ -524,3 +524,46 @@ def test_the_study_runs_on_the_other_families_and_keeps_earlier_records(
     assert {r["env"] for r in records} == {
         f"MiniGrid-{dict(keycorridor='KeyCorridor', unlockpickup='UnlockPickup')[env]}"
     }
+
+
+def doorkey_loops_benchmark() -> ModuleType:
+    """benchmarks/doorkey_loops.py, loaded by path like the study."""
+    name = "doorkey_loops_benchmark"
+    if name not in sys.modules:
+        from sb3_prl.cli import benchmark_script
+
+        spec = importlib.util.spec_from_file_location(name, benchmark_script("doorkey_loops.py"))
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+class TurnsBackAndForth:
+    def __init__(self) -> None:
+        self.turns = 0
+
+    def predict(self, obs: Any, deterministic: bool = True) -> tuple[int, None]:
+        self.turns += 1
+        return (LEFT if self.turns % 2 else RIGHT), None
+
+
+class PlaysPerfectly:
+    def __init__(self, env: PlannerGuidedWrapper) -> None:
+        self.env = env
+
+    def predict(self, obs: Any, deterministic: bool = True) -> tuple[int, None]:
+        return subgoal_actions(self.env)[0], None
+
+
+def test_the_loop_finder_names_the_cycle_a_greedy_policy_is_stuck_in() -> None:
+    loops = doorkey_loops_benchmark()
+    env = make_doorkey_prl_env(5)
+    spin = loops.play(NeverMoves(), env, seed=1000, limit=250)
+    assert not spin["success"] and spin["loop"]["cycle"] == "spin"
+    assert spin["loop"]["length"] == 4  # four left turns: back where it began
+    back = loops.play(TurnsBackAndForth(), env, seed=1000, limit=250)
+    assert back["loop"]["cycle"] == "left,right" and back["loop"]["length"] == 2
+    won = loops.play(PlaysPerfectly(env), env, seed=1000, limit=250)
+    assert won == {"seed": 1000, "success": True, "loop": None}
