@@ -35,7 +35,13 @@ from minigrid.minigrid_env import MiniGridEnv
 from stable_baselines3 import DQN
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from generalize import GeneralizeConfig, _prl_env, method_gamma, train_method
+from generalize import (
+    GeneralizeConfig,
+    _prl_env,
+    method_gamma,
+    observation_name,
+    train_method,
+)
 
 from sb3_prl.envs.minigrid_base import LEFT, RIGHT
 from sb3_prl.wrapper import find_prl_wrapper
@@ -100,6 +106,7 @@ def main() -> None:
     parser.add_argument("--size", type=int, default=8, help="test DoorKey size")
     parser.add_argument("--near", type=int, default=3, help="the observation's one-hot window")
     parser.add_argument("--gamma", type=float, default=None, help="PRL-DQN's gamma (0.95)")
+    parser.add_argument("--view-size", type=int, default=7, help="MiniGrid's agent_view_size")
     parser.add_argument("--test-seeds", default="1000-1099")
     parser.add_argument("--model", default=None, help="a saved PRL-DQN zip instead of training")
     parser.add_argument("--save", default=None, help="save the trained model here")
@@ -112,6 +119,7 @@ def main() -> None:
         seed=args.seed,
         near=args.near,
         prl_gamma=args.gamma,
+        view_size=args.view_size,
     )
     if args.model:
         model = DQN.load(args.model, device="cpu")
@@ -130,7 +138,7 @@ def main() -> None:
     record = {
         "seed": args.seed,
         "steps": args.steps,
-        "observation": f"EgocentricFeatures(near={args.near})",
+        "observation": observation_name(args.near, args.view_size),
         "gamma": method_gamma("prl-dqn", config),
         "test_set": f"DoorKey-{args.size}x{args.size} seeds {args.test_seeds}",
         "greedy_success_rate": 1 - len(failed) / len(games),

@@ -80,6 +80,7 @@ class GeneralizeConfig:
     max_subgoal_steps: int = 100
     near: int = 3  # the observation's one-hot window around the agent (EgocentricFeatures)
     prl_gamma: float | None = None  # PRL-DQN's and h-DQN's gamma instead of GAMMAS
+    view_size: int = 7  # MiniGrid's agent_view_size
     epsilon: float = 0.05
     hyperparams: dict[str, Any] = field(default_factory=lambda: dict(DOORKEY_DQN))
     out: str = "benchmarks/results/generalization.json"
@@ -194,13 +195,16 @@ def _prl_env(size: int | str, config: GeneralizeConfig, seeds: Sequence[int] | N
         seeds=seeds,
         max_subgoal_steps=config.max_subgoal_steps,
         near=config.near,
+        view_size=config.view_size,
     )
 
 
 def _flat_env(size: int | str, config: GeneralizeConfig, seeds: Sequence[int] | None) -> gym.Env:
     from sb3_prl.envs.minigrid_base import make_base_env
 
-    return make_base_env(config.family.env_id(size), seeds=seeds, near=config.near)
+    return make_base_env(
+        config.family.env_id(size), seeds=seeds, near=config.near, view_size=config.view_size
+    )
 
 
 ENV_MAKERS: dict[str, Callable[[int | str, GeneralizeConfig, Sequence[int] | None], gym.Env]] = {
@@ -208,6 +212,12 @@ ENV_MAKERS: dict[str, Callable[[int | str, GeneralizeConfig, Sequence[int] | Non
     "hdqn": _prl_env,
     "dqn": _flat_env,
 }
+
+
+def observation_name(near: int, view_size: int) -> str:
+    """How a record names its observation (the 7x7 view unnamed, as the first records)."""
+    view = f", view={view_size}" if view_size != 7 else ""
+    return f"EgocentricFeatures(near={near}{view})"
 
 
 def method_gamma(method: str, config: GeneralizeConfig) -> float:
@@ -317,7 +327,7 @@ def run_generalization(
                 "seed": config.seed,
                 "train_wall_s": round(wall_s, 1),
                 "evaluation": f"epsilon-greedy, epsilon={config.epsilon}",
-                "observation": f"EgocentricFeatures(near={config.near})",
+                "observation": observation_name(config.near, config.view_size),
                 "gamma": method_gamma(method, config),
                 "greedy_success_rate": greedy["success_rate"],
                 "greedy_mean_reward": round(greedy["mean_reward"], 4),
@@ -421,6 +431,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--near", type=int, default=3, help="side of the observation's one-hot window (odd)"
     )
+    parser.add_argument("--view-size", type=int, default=7, help="MiniGrid's agent_view_size (odd)")
     parser.add_argument(
         "--prl-gamma", type=float, default=None, help="PRL-DQN's and h-DQN's gamma (0.95)"
     )
@@ -459,6 +470,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "python benchmarks/gener
         seed=args.seed,
         near=args.near,
         prl_gamma=args.prl_gamma,
+        view_size=args.view_size,
         epsilon=args.epsilon,
         out=args.out,
         plot=None if args.no_plot else args.plot,
@@ -466,7 +478,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "python benchmarks/gener
             f"{prog} --env {args.env} --steps {args.steps} --methods {args.methods} "
             f"--train-sizes '{train}' --train-seeds {args.train_seeds} "
             f"--test-sizes '{test}' --test-seeds {args.test_seeds} --seed {args.seed} "
-            f"--near {args.near} "
+            f"--near {args.near} --view-size {args.view_size} "
             + (f"--prl-gamma {args.prl_gamma} " if args.prl_gamma is not None else "")
             + f"--epsilon {args.epsilon}"
         ),

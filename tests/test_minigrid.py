@@ -305,6 +305,28 @@ def test_egocentric_features_read_the_same_at_every_distance() -> None:
     assert adjacent.shape == wrapper.observation_space.shape == (210,)
 
 
+def test_a_wider_view_sees_the_goal_a_7x7_view_must_search_for() -> None:
+    """DoorKey-8x8, seed 1008 (a greedy loop of benchmarks/doorkey_loops.py): the agent
+    stands in the open doorway (3, 1) facing east, the goal in the corner (6, 6), five
+    rows to its right: out of a 7x7 view's reach (three cells either side), inside an
+    11x11 one's. The features keep their size, so one network serves both."""
+
+    def goal_seen(view_size: int | None) -> list[int]:
+        env = make_doorkey_prl_env(8, view_size=view_size)
+        env.reset(seed=1008)
+        base = env.unwrapped
+        door = base.grid.get(3, 1)
+        door.is_locked, door.is_open = False, True
+        base.agent_pos, base.agent_dir = np.array((3, 1)), 0
+        features = env.observation_space["observation"].shape
+        view = env.get_wrapper_attr("observation")(base.gen_obs()["image"])
+        assert view.shape == features == (210,)
+        return compass_of(view, "goal")
+
+    assert goal_seen(None) == [0] * 6
+    assert goal_seen(11) == [1, 0, 0, 1, 0, 0]  # seen, to the right, not level
+
+
 @pytest.mark.parametrize("size", [5, 6, 8, 16])
 def test_doorkey_spaces_are_the_same_on_every_size(size: int) -> None:
     env = make_doorkey_prl_env(size)

@@ -244,6 +244,7 @@ def make_base_env(
     seeds: Sequence[int] | None = None,
     max_steps: int | None = None,
     near: int = NEAR,
+    view_size: int | None = None,
     render_mode: str | None = None,
     monitor_file: str | None = None,
 ) -> gym.Env:
@@ -255,12 +256,17 @@ def make_base_env(
         for DoorKey).
     :param near: the side of the observation's one-hot window (see
         :class:`EgocentricFeatures`).
+    :param view_size: MiniGrid's ``agent_view_size`` (odd; None keeps its 7). The compass
+        sees what the view sees: a wider view finds a target that a 7x7 one would have
+        to search for.
     """
     from stable_baselines3.common.monitor import Monitor
 
     kwargs: dict[str, Any] = {"render_mode": render_mode}
     if max_steps is not None:
         kwargs["max_steps"] = max_steps
+    if view_size is not None:
+        kwargs["agent_view_size"] = view_size
     env: gym.Env = gym.make(env_id, **kwargs)
     if seeds is not None:
         env = LayoutSeeds(env, seeds)
@@ -278,6 +284,7 @@ def make_prl_env(
     seeds: Sequence[int] | None = None,
     max_steps: int | None = None,
     near: int = NEAR,
+    view_size: int | None = None,
     render_mode: str | None = None,
     monitor_file: str | None = None,
     **wrapper_kwargs: Any,
@@ -293,6 +300,7 @@ def make_prl_env(
         seeds=seeds,
         max_steps=max_steps,
         near=near,
+        view_size=view_size,
         render_mode=render_mode,
         monitor_file=monitor_file,
     )
