@@ -14,6 +14,7 @@ import importlib.util
 import json
 import sys
 from collections import deque
+from pathlib import Path
 from types import ModuleType
 from typing import Any
 
@@ -408,18 +409,23 @@ def test_task_cache_is_bounded() -> None:
 
 
 # ---------------------------------------------------------------- the study
-def generalize_benchmark() -> ModuleType:
-    """benchmarks/generalize.py, the experiment (a script of the checkout, not the package)."""
-    name = "generalize_benchmark"
+def benchmark_module(script: str) -> ModuleType:
+    """A script of benchmarks/ (the checkout's, not the package's), loaded once by path."""
+    name = f"{Path(script).stem}_benchmark"
     if name not in sys.modules:
         from sb3_prl.cli import benchmark_script
 
-        spec = importlib.util.spec_from_file_location(name, benchmark_script("generalize.py"))
+        spec = importlib.util.spec_from_file_location(name, benchmark_script(script))
         assert spec is not None and spec.loader is not None
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module  # dataclasses look their module up
         spec.loader.exec_module(module)
     return sys.modules[name]
+
+
+def generalize_benchmark() -> ModuleType:
+    """benchmarks/generalize.py, the experiment."""
+    return benchmark_module("generalize.py")
 
 
 def test_seed_ranges_are_inclusive_on_the_command_line() -> None:
@@ -549,17 +555,8 @@ def test_the_study_runs_on_the_other_families_and_keeps_earlier_records(
 
 
 def doorkey_loops_benchmark() -> ModuleType:
-    """benchmarks/doorkey_loops.py, loaded by path like the study."""
-    name = "doorkey_loops_benchmark"
-    if name not in sys.modules:
-        from sb3_prl.cli import benchmark_script
-
-        spec = importlib.util.spec_from_file_location(name, benchmark_script("doorkey_loops.py"))
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
+    """benchmarks/doorkey_loops.py, the loop finder."""
+    return benchmark_module("doorkey_loops.py")
 
 
 class TurnsBackAndForth:
