@@ -488,6 +488,19 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         """The ground actions applicable now that start some optimal plan."""
         return [action.name for action in self.tracker.optimal_actions(self._state)]
 
+    def task_subgoals(self, applicable: bool = True) -> list[str]:
+        """The ground actions of the task planned on now, those applicable now by default.
+
+        What a learned meta-controller may choose. With a ``problem_fn`` the task changes
+        with the layout, and its actions are a subset of the universe's: a universe action
+        that this layout lacks (a door it does not have) cannot be set. Applicability is
+        checked here, static facts included, which the goal encoding leaves out.
+        """
+        actions = self.task.actions
+        if applicable:
+            return [action.name for action in actions if action.applicable(self._state)]
+        return [action.name for action in actions]
+
     # ------------------------------------------------------------------ snapshots
     def get_state(self) -> PRLState:
         """Snapshot the game at this point: the env, the detector's state and the plan.

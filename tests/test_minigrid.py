@@ -49,6 +49,7 @@ from sb3_prl.envs.minigrid_keycorridor import (
     make_keycorridor_prl_env,
 )
 from sb3_prl.envs.minigrid_unlockpickup import make_unlockpickup_prl_env
+from sb3_prl.hdqn import HDQN
 from sb3_prl.planning import GroundedTask, make_planner
 from sb3_prl.wrapper import PlannerGuidedWrapper
 
@@ -367,6 +368,33 @@ def test_keycorridor_rebuilds_its_problem_at_every_new_layout() -> None:
     env.reset(seed=3)
     assert env.groundings == 4  # the same layouts again: not grounded again
     assert env.task.static_facts == statics[3]
+
+
+@pytest.mark.parametrize("mask_subgoals", [True, False])
+def test_hdqn_only_chooses_actions_of_the_layout_it_plays(mask_subgoals: bool) -> None:
+    # The meta-controller's subgoals are the universe's actions; a layout has only some
+    # (its doors): the others must never be chosen, masked or not, exploring or greedy.
+    env = make_keycorridor_prl_env("MiniGrid-KeyCorridorS3R1-v0", reward_mode="intrinsic")
+    model = HDQN(
+        "MultiInputPolicy",
+        env,
+        mask_subgoals=mask_subgoals,
+        meta_exploration_initial_eps=1.0,  # every choice random: any universe action
+        learning_starts=1_000,
+        buffer_size=1_000,
+        seed=0,
+    )
+    model.meta_exploration_rate = 1.0
+    for seed in range(8):
+        obs, _ = env.reset(seed=seed)
+        layout = {action.name: action for action in env.task.actions}
+        assert len(layout) < len(model.subgoal_names)
+        for deterministic in (False, True):
+            _, name = model.choose_subgoal(env, obs, deterministic=deterministic)
+            assert name in layout
+            if mask_subgoals:
+                assert layout[name].applicable(env.get_wrapper_attr("state"))
+    model.learn(300)  # and in training, where a new layout comes with every game
 
 
 def test_same_layout_text_is_grounded_once_and_a_step_reuses_the_task() -> None:

@@ -151,6 +151,10 @@ class SubgoalEnv(Protocol):
         """The applicable actions that start some optimal plan."""
         ...
 
+    def task_subgoals(self, applicable: bool = True) -> list[str]:
+        """The current task's ground actions (only those applicable now by default)."""
+        ...
+
 
 SUBGOAL_ENV_MEMBERS: Final = (
     "task",
@@ -159,7 +163,9 @@ SUBGOAL_ENV_MEMBERS: Final = (
     "reward_mode",
     "set_subgoal",
     "candidate_subgoals",
+    "task_subgoals",
 )
 """The members of :class:`SubgoalEnv`, as VecEnv methods want them: by name."""
 SET_SUBGOAL: Final = "set_subgoal"
 CANDIDATE_SUBGOALS: Final = "candidate_subgoals"
+TASK_SUBGOALS: Final = "task_subgoals"

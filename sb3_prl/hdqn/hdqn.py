@@ -11,7 +11,7 @@ from __future__ import annotations
 import io
 import warnings
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, ClassVar, Literal, TypeVar
 
@@ -351,17 +351,34 @@ class HDQN(DQN):
         """Subgoals whose preconditions all hold in the state ``achieved_goal`` encodes."""
         return precondition_mask(self.subgoal_preconditions, achieved_goal)
 
-    def _valid_subgoals(self, index: int, meta_obs: dict[str, np.ndarray]) -> np.ndarray:
+    def _valid_subgoals(self, index: int) -> np.ndarray:
         """The subgoals env ``index`` may be given now, as a boolean mask."""
         assert self.env is not None
+        env = self.env
+        return self._allowed_subgoals(
+            lambda name, *args: env.env_method(name, *args, indices=[index])[0]
+        )
+
+    def _allowed_subgoals(self, call: Callable[..., list[str]]) -> np.ndarray:
+        """The subgoals an env may be given now; ``call(method, *args)`` asks the env.
+
+        The planner's candidates (``"planner"``), else the current task's actions
+        applicable now (``mask_subgoals``), else all of them. The env is asked, not the
+        goal encoding: with a ``problem_fn`` the task changes with the layout, and an
+        action of the universe that this layout lacks cannot be set.
+        """
         if self.meta == "planner":
-            candidates = set(self.env.env_method(keys.CANDIDATE_SUBGOALS, indices=[index])[0])
-            return np.array([name in candidates for name in self.subgoal_names], dtype=bool)
-        if not self.mask_subgoals:
-            return np.ones(len(self.subgoal_names), dtype=bool)
-        mask = self._precondition_mask(meta_obs[keys.ACHIEVED_GOAL])
-        # No applicable subgoal (a dead end of the domain): any choice is as good.
-        return mask if mask.any() else np.ones_like(mask)
+            return self._mask_of(call(keys.CANDIDATE_SUBGOALS))
+        if self.mask_subgoals:
+            mask = self._mask_of(call(keys.TASK_SUBGOALS, True))
+            if mask.any():
+                return mask
+        # Unmasked, or no applicable subgoal (a dead end): any action of the task will do.
+        return self._mask_of(call(keys.TASK_SUBGOALS, False))
+
+    def _mask_of(self, names: list[str]) -> np.ndarray:
+        allowed = set(names)
+        return np.array([name in allowed for name in self.subgoal_names], dtype=bool)
 
     def predict_subgoal(
         self,
@@ -404,7 +421,7 @@ class HDQN(DQN):
         assert self.env is not None and isinstance(self._last_obs, dict)
         start = {key: np.array(self._last_obs[key][index]) for key in META_KEYS}
         if mask is None:
-            mask = self._valid_subgoals(index, start)
+            mask = self._valid_subgoals(index)
         choice = int(self.predict_subgoal(start, mask, deterministic=False))
         if choice >= 0:
             name = self.subgoal_names[choice]
@@ -434,11 +451,7 @@ class HDQN(DQN):
         :return: the observation with the chosen subgoal, and the subgoal's name (the
             wrapper's own subgoal where no candidate was allowed).
         """
-        if self.meta == "planner":
-            candidates = set(env.get_wrapper_attr(keys.CANDIDATE_SUBGOALS)())
-            mask = np.array([name in candidates for name in self.subgoal_names], dtype=bool)
-        else:
-            mask = None
+        mask = self._allowed_subgoals(lambda name, *args: env.get_wrapper_attr(name)(*args))
         choice = int(self.predict_subgoal(observation, mask, deterministic=deterministic))
         if choice < 0:
             return observation, env.get_wrapper_attr("subgoal").name
@@ -544,8 +557,7 @@ class HDQN(DQN):
         assert isinstance(self._last_obs, dict)
         game = info.get(keys.GAME_EPISODE)
         game_over = game is not None
-        next_start = {key: self._last_obs[key][index] for key in META_KEYS}
-        next_mask = self._valid_subgoals(index, next_start)
+        next_mask = self._valid_subgoals(index)
         start, choice = self._meta_start[index], int(self._meta_choice[index])
         terminal = info.get("terminal_observation")
         if start is not None and choice >= 0 and terminal is not None:
