@@ -29,6 +29,7 @@ Every record of the result names the command that made it.
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import sys
 import time
@@ -83,6 +84,7 @@ class GeneralizeConfig:
     view_size: int = 7  # MiniGrid's agent_view_size
     epsilon: float = 0.05
     hyperparams: dict[str, Any] = field(default_factory=lambda: dict(DOORKEY_DQN))
+    overrides: dict[str, Any] = field(default_factory=dict)  # on top of hyperparams
     out: str = "benchmarks/results/generalization.json"
     plot: str | None = "benchmarks/results/generalization.png"
     command: str = ""
@@ -188,6 +190,23 @@ def parse_seed_range(text: str) -> tuple[int, int]:
     return first, last + 1
 
 
+def parse_overrides(items: Sequence[str]) -> dict[str, Any]:
+    """``["exploration_fraction=0.5"]`` -> ``{"exploration_fraction": 0.5}``.
+
+    :raises ValueError: naming the item that is not ``KEY=VALUE`` with a Python literal.
+    """
+    overrides = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE, e.g. exploration_fraction=0.5")
+        try:
+            overrides[key] = ast.literal_eval(text)
+        except (ValueError, SyntaxError) as error:
+            raise ValueError(f"--set {item!r}: {text!r} is not a Python literal") from error
+    return overrides
+
+
 def _prl_env(size: int | str, config: GeneralizeConfig, seeds: Sequence[int] | None) -> gym.Env:
     family = config.family
     return family.make_prl(
@@ -236,7 +255,7 @@ def train_method(method: str, config: GeneralizeConfig) -> tuple[BaseAlgorithm, 
         return lambda: make(size, config, seeds)
 
     venv = DummyVecEnv([env_of(size) for size in config.train_sizes])
-    params = {**config.hyperparams, "gamma": method_gamma(method, config)}
+    params = {**config.hyperparams, "gamma": method_gamma(method, config), **config.overrides}
     if method == "hdqn":
         model: BaseAlgorithm = HDQN("MultiInputPolicy", venv, seed=config.seed, **params)
     else:
@@ -332,6 +351,8 @@ def run_generalization(
                 "greedy_success_rate": greedy["success_rate"],
                 "greedy_mean_reward": round(greedy["mean_reward"], 4),
             }
+            if config.overrides:
+                record["overrides"] = dict(config.overrides)
             records.append(record)
             log(
                 f"  {record['test_set']}: success {record['success_rate']:.0%} "
@@ -359,7 +380,9 @@ def write_results(records: list[dict[str, Any]], config: GeneralizeConfig) -> No
 def _record_key(record: dict[str, Any]) -> tuple[Any, ...]:
     """What one record measures: a rerun of the same replaces it."""
     fields = ("method", "env", "train_set", "test_set", "seed", "steps", "observation")
-    return (*(record.get(f) for f in fields), record.get("gamma", GAMMAS[record["method"]]))
+    overrides = tuple(sorted((k, repr(v)) for k, v in record.get("overrides", {}).items()))
+    gamma = record.get("gamma", GAMMAS[record["method"]])
+    return (*(record.get(f) for f in fields), gamma, overrides)
 
 
 def format_table(records: list[dict[str, Any]]) -> str:
@@ -438,6 +461,14 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--epsilon", type=float, default=0.05, help="random actions in tests (0: greedy)"
     )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a DQN hyperparameter of every method, e.g. exploration_fraction=0.5 "
+        "(a Python literal; repeatable); recorded in each record's 'overrides'",
+    )
     parser.add_argument("--out", default="benchmarks/results/generalization.json")
     parser.add_argument("--plot", default="benchmarks/results/generalization.png")
     parser.add_argument("--no-plot", action="store_true")
@@ -459,6 +490,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "python benchmarks/gener
         parts = [part for part in text.split(",") if part] or [""]
         return tuple(int(part) if part.isdigit() else part for part in parts)
 
+    overrides = parse_overrides(args.set)
     config = GeneralizeConfig(
         env=args.env,
         train_sizes=sizes(train),
@@ -472,6 +504,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "python benchmarks/gener
         prl_gamma=args.prl_gamma,
         view_size=args.view_size,
         epsilon=args.epsilon,
+        overrides=overrides,
         out=args.out,
         plot=None if args.no_plot else args.plot,
         command=(
@@ -481,6 +514,7 @@ def main(argv: Sequence[str] | None = None, prog: str = "python benchmarks/gener
             f"--near {args.near} --view-size {args.view_size} "
             + (f"--prl-gamma {args.prl_gamma} " if args.prl_gamma is not None else "")
             + f"--epsilon {args.epsilon}"
+            + "".join(f" --set {item}" for item in args.set)
         ),
     )
     records = run_generalization(config)

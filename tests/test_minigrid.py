@@ -10,6 +10,7 @@ some controller can learn.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import json
 import sys
@@ -259,6 +260,26 @@ def test_keycorridor_layout_plans_fetch_key_unlock_and_ball() -> None:
     assert plan[-1].startswith("(pick-up-ball ")
     names = [step.strip("()").split()[0] for step in plan]
     assert names.index("pick-up-key") < names.index("unlock") < names.index("drop-key")
+
+
+def test_keycorridor_plans_on_after_the_unlocked_door_is_closed_with_the_key() -> None:
+    # The agent unlocks door-right0, then closes it again, the key still in hand: the
+    # key is put down and the door opened once more (this state once had no plan).
+    env = make_keycorridor_prl_env("MiniGrid-KeyCorridorS3R1-v0")
+    env.reset(seed=0)
+    assert "(lock-door door-right0)" in env.task.static_facts
+    state = frozenset(
+        {"(carrying-key)", "(closed door-right0)", "(facing nothing)", "(in hall)"}
+        | {"(open door-left0)"}
+    )
+    plan = make_planner("pyperplan").solve(env.task, state)
+    assert plan is not None
+    assert [action.name for action in plan.actions[:3]] == [
+        "(drop-key-by-closed-door door-right0)",
+        "(go-to-relocked-door door-right0 hall nothing)",
+        "(open-door door-right0)",
+    ]
+    assert plan.actions[-1].name == "(pick-up-ball right0)"
 
 
 def test_keycorridor_universe_is_the_shipped_problem() -> None:
@@ -580,6 +601,27 @@ def test_the_study_runs_on_the_other_families_and_keeps_earlier_records(
     assert {r["env"] for r in records} == {
         f"MiniGrid-{dict(keycorridor='KeyCorridor', unlockpickup='UnlockPickup')[env]}"
     }
+
+
+def test_set_overrides_a_hyperparameter_and_keeps_a_record_per_value(tmp_path: Any) -> None:
+    study = generalize_benchmark()
+    config = study.GeneralizeConfig(steps=50, overrides={"exploration_fraction": 0.7})
+    model, _ = study.train_method("dqn", dataclasses.replace(config, train_seeds=(0, 2)))
+    assert model.exploration_fraction == 0.7
+    out = tmp_path / "generalization.json"
+    base = ["--steps", "50", "--methods", "dqn", "--train-seeds", "0-1", "--test-sizes", "5"]
+    base += ["--test-seeds", "1000", "--out", str(out), "--no-plot"]
+    for fraction in ("0.5", "0.9"):
+        assert study.main([*base, "--set", f"exploration_fraction={fraction}"]) == 0
+    records = json.loads(out.read_text())
+    assert [r["overrides"] for r in records] == [
+        {"exploration_fraction": 0.5},
+        {"exploration_fraction": 0.9},
+    ]
+    assert records[1]["command"].endswith("--set exploration_fraction=0.9")
+    for bad, message in (("exploration_fraction", "KEY=VALUE"), ("gamma=high", "literal")):
+        with pytest.raises(ValueError, match=message):
+            study.main([*base, "--set", bad])
 
 
 def doorkey_loops_benchmark() -> ModuleType:

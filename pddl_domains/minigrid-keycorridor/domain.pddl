@@ -95,10 +95,18 @@
     :effect (and (carrying-key) (not (key-in ?r)) (not (hands-free))
                  (not (facing key)) (facing nothing)))
 
-  ; Once its door is open the key is of no more use and leaves the symbolic state.
+  ; Once its door is unlocked the key is of no more use and leaves the symbolic state,
+  ; whether the door stands open or was closed again with the key still in hand (without
+  ; this second action that state has no plan: the door then counts as faced with free
+  ; hands only).
   (:action drop-key
     :parameters (?d - door)
     :precondition (and (carrying-key) (lock-door ?d) (open ?d) (facing nothing))
+    :effect (and (hands-free) (not (carrying-key))))
+
+  (:action drop-key-by-closed-door
+    :parameters (?d - door)
+    :precondition (and (carrying-key) (lock-door ?d) (closed ?d) (facing nothing))
     :effect (and (hands-free) (not (carrying-key))))
 
   (:action go-to-ball
