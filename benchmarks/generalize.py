@@ -33,6 +33,7 @@ import ast
 import json
 import sys
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,9 +43,10 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3 import DQN
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from sb3_prl.common.contract import SubgoalChooser
+from sb3_prl.common.contract import GAME_EPISODE, SubgoalChooser
 from sb3_prl.evaluation import evaluate_games
 from sb3_prl.hdqn import HDQN
 
@@ -246,6 +248,36 @@ def method_gamma(method: str, config: GeneralizeConfig) -> float:
     return GAMMAS[method]
 
 
+class Progress(BaseCallback):
+    """Prints one line per ``every`` steps: games so far, the last 100 games' success
+    rate and mean reward, steps per second. A game ends at the PRL wrapper's
+    ``game_episode`` info, or (flat DQN) Monitor's ``episode``; MiniGrid pays only a won
+    game, so a positive reward is a success."""
+
+    def __init__(self, every: int, log: Callable[[str], None] = print) -> None:
+        super().__init__()
+        self.every, self.log = every, log
+        self.rewards: deque[float] = deque(maxlen=100)
+        self.games = 0
+        self.start = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", []):
+            game = info.get(GAME_EPISODE, info.get("episode"))
+            if game is not None:
+                self.games += 1
+                self.rewards.append(float(game["r"]))
+        if self.num_timesteps % self.every < self.training_env.num_envs:
+            rate = np.mean([r > 0 for r in self.rewards]) if self.rewards else 0.0
+            mean = np.mean(self.rewards) if self.rewards else 0.0
+            speed = self.num_timesteps / (time.perf_counter() - self.start)
+            self.log(
+                f"  {self.num_timesteps} steps, {self.games} games, last 100: "
+                f"success {rate:.0%}, reward {mean:.2f}; {speed:.0f} steps/s"
+            )
+        return True
+
+
 def train_method(method: str, config: GeneralizeConfig) -> tuple[BaseAlgorithm, float]:
     """Train ``method`` on the training layouts (one env per training size, side by side)."""
     make = ENV_MAKERS[method]
@@ -262,7 +294,7 @@ def train_method(method: str, config: GeneralizeConfig) -> tuple[BaseAlgorithm, 
         policy = "MlpPolicy" if method == "dqn" else "MultiInputPolicy"
         model = DQN(policy, venv, seed=config.seed, **params)
     start = time.perf_counter()
-    model.learn(config.steps)
+    model.learn(config.steps, callback=Progress(max(config.steps // 20, 1)))
     wall_s = time.perf_counter() - start
     venv.close()
     return model, wall_s

@@ -571,7 +571,9 @@ def test_generalize_smoke_run_writes_records_table_and_plot(tmp_path: Any, capsy
         assert record["success_rate"] in (0.0, 0.5, 1.0)  # a rate of two games
         assert record["command"].startswith("sb3-prl generalize --env doorkey --steps 200")
     assert plot.stat().st_size > 0
-    assert "| DoorKey-8x8 seeds 1000-1001 |" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "| DoorKey-8x8 seeds 1000-1001 |" in printed
+    assert printed.count("  200 steps, ") == 3  # progress: the last of 20 lines, per method
     assert generalize_benchmark().format_table(records).count("\n") == 3
 
 
