@@ -167,7 +167,7 @@ def test_every_unlockpickup_subgoal_is_reached_directly() -> None:
         assert play_scripted(env, seed) == 0
 
 
-@pytest.mark.parametrize("env_id", ["MiniGrid-KeyCorridorS3R3-v0", "MiniGrid-KeyCorridorS4R3-v0"])
+@pytest.mark.parametrize("env_id", [f"MiniGrid-KeyCorridor{v}-v0" for v in ("S3R1", "S3R2", "S3R3", "S4R3")])
 def test_keycorridor_is_won_with_at_most_a_turn_away_from_a_door(env_id: str) -> None:
     env = make_keycorridor_prl_env(env_id)
     deviations = [play_scripted(env, seed, facing_may_change=True) for seed in range(4)]
@@ -262,24 +262,42 @@ def test_keycorridor_layout_plans_fetch_key_unlock_and_ball() -> None:
     assert names.index("pick-up-key") < names.index("unlock") < names.index("drop-key")
 
 
-def test_keycorridor_plans_on_after_the_unlocked_door_is_closed_with_the_key() -> None:
-    # The agent unlocks door-right0, then closes it again, the key still in hand: the
-    # key is put down and the door opened once more (this state once had no plan).
-    env = make_keycorridor_prl_env("MiniGrid-KeyCorridorS3R1-v0")
-    env.reset(seed=0)
-    assert "(lock-door door-right0)" in env.task.static_facts
+@pytest.mark.parametrize(
+    ("variant", "seed", "first_steps"),
+    [
+        # S3R1's hall is one cell, walls and doors all round: the key goes down in a doorway
+        (
+            "S3R1",
+            0,
+            [
+                "(go-to-open-door door-left0 hall nothing)",
+                "(enter-doorway door-left0 hall)",
+                "(drop-key-in-doorway-by-closed-door door-right0 door-left0)",
+            ],
+        ),
+        # S3R2's hall has floor to spare: the key goes down where the agent stands
+        ("S3R2", 1000, ["(drop-key-by-closed-door door-right0 hall)"]),
+    ],
+)
+def test_keycorridor_plans_on_after_the_unlocked_door_is_closed_with_the_key(
+    variant: str, seed: int, first_steps: list[str]
+) -> None:
+    # The agent unlocks the door, then closes it again, the key still in hand: the key is
+    # put down where MiniGrid can put it, and the door opened once more (this state once
+    # had no plan).
+    env = make_keycorridor_prl_env(f"MiniGrid-KeyCorridor{variant}-v0")
+    env.reset(seed=seed)
+    lock = next(f.split()[1][:-1] for f in env.task.static_facts if f.startswith("(lock-door"))
+    others = {f"(open {d.split()[1][:-1]})" for d in env.task.static_facts if "plain-door" in d}
     state = frozenset(
-        {"(carrying-key)", "(closed door-right0)", "(facing nothing)", "(in hall)"}
-        | {"(open door-left0)"}
+        {"(carrying-key)", f"(closed {lock})", "(facing nothing)", "(in hall)", *others}
     )
     plan = make_planner("pyperplan").solve(env.task, state)
     assert plan is not None
-    assert [action.name for action in plan.actions[:3]] == [
-        "(drop-key-by-closed-door door-right0)",
-        "(go-to-relocked-door door-right0 hall nothing)",
-        "(open-door door-right0)",
-    ]
-    assert plan.actions[-1].name == "(pick-up-ball right0)"
+    names = [action.name for action in plan.actions]
+    assert names[: len(first_steps)] == first_steps
+    assert f"(go-to-relocked-door {lock} hall nothing)" in names
+    assert names[-1].startswith("(pick-up-ball ")
 
 
 def test_keycorridor_universe_is_the_shipped_problem() -> None:

@@ -31,7 +31,8 @@
     (door-of ?d - door ?r - room)
     (plain-door ?d - door)
     (lock-door ?d - door)
-    (ball-in ?r - room))
+    (ball-in ?r - room)
+    (roomy ?r - room))
 
   (:action go-to-closed-door
     :parameters (?d - door ?r - room ?t - thing)
@@ -97,16 +98,33 @@
 
   ; Once its door is unlocked the key is of no more use and leaves the symbolic state,
   ; whether the door stands open or was closed again with the key still in hand (without
-  ; this second action that state has no plan: the door then counts as faced with free
-  ; hands only).
+  ; the second pair of actions that state has no plan: the door then counts as faced
+  ; with free hands only). MiniGrid puts a key down on the free cell ahead only: in a
+  ; room with floor to spare (roomy: a static fact of the layout; the one-cell hall of
+  ; KeyCorridorS3R1 has none, nor has a one-cell side room), or from a doorway, where
+  ; the cell the agent came from is free.
   (:action drop-key
-    :parameters (?d - door)
-    :precondition (and (carrying-key) (lock-door ?d) (open ?d) (facing nothing))
+    :parameters (?d - door ?r - room)
+    :precondition (and (carrying-key) (lock-door ?d) (open ?d) (facing nothing)
+                       (in ?r) (roomy ?r))
+    :effect (and (hands-free) (not (carrying-key))))
+
+  (:action drop-key-in-doorway
+    :parameters (?d - door ?w - door)
+    :precondition (and (carrying-key) (lock-door ?d) (open ?d) (facing nothing)
+                       (in-doorway ?w))
     :effect (and (hands-free) (not (carrying-key))))
 
   (:action drop-key-by-closed-door
-    :parameters (?d - door)
-    :precondition (and (carrying-key) (lock-door ?d) (closed ?d) (facing nothing))
+    :parameters (?d - door ?r - room)
+    :precondition (and (carrying-key) (lock-door ?d) (closed ?d) (facing nothing)
+                       (in ?r) (roomy ?r))
+    :effect (and (hands-free) (not (carrying-key))))
+
+  (:action drop-key-in-doorway-by-closed-door
+    :parameters (?d - door ?w - door)
+    :precondition (and (carrying-key) (lock-door ?d) (closed ?d) (facing nothing)
+                       (in-doorway ?w))
     :effect (and (hands-free) (not (carrying-key))))
 
   (:action go-to-ball

@@ -91,6 +91,7 @@ class KeyCorridorLayout:
     ball_room: str
     ball: WorldObj
     key: WorldObj | None
+    roomy: tuple[str, ...]  # rooms with two free cells or more: a key can be put down
 
     @classmethod
     def find(cls, env: MiniGridEnv) -> KeyCorridorLayout:
@@ -119,11 +120,30 @@ class KeyCorridorLayout:
         assert ball.cur_pos is not None  # the ball is on the grid once the layout is built
         ball_x, ball_y = int(ball.cur_pos[0]), int(ball.cur_pos[1])
         ball_room = room_name(ball_x // stride, ball_y // stride)
-        return cls(stride, door_at, doors, lock_door, lock, ball_room, ball, key)
+        roomy = tuple(
+            room_name(column, row)
+            for row, rooms in enumerate(room_grid)
+            for column, room in enumerate(rooms)
+            if column != 1 and _free_cells(base, room) >= 2
+        )
+        hall = [room for rooms in room_grid for room in rooms[1:2]]
+        if sum(_free_cells(base, room) for room in hall) >= 2:
+            roomy = ("hall", *roomy)
+        return cls(stride, door_at, doors, lock_door, lock, ball_room, ball, key, roomy)
 
     def room_at(self, x: int, y: int) -> str:
         """The PDDL name of the room that holds cell ``(x, y)``."""
         return room_name(x // self.cell_size, y // self.cell_size)
+
+
+def _free_cells(env: MiniGridEnv, room: Any) -> int:
+    """Cells inside ``room`` that are floor or hold the key (picked up before it is put
+    down again): where the agent can stand and face another free one if there are two."""
+    (left, top), (width, height) = room.top, room.size
+    cells = [
+        (x, y) for x in range(left + 1, left + width - 1) for y in range(top + 1, top + height - 1)
+    ]
+    return sum(1 for x, y in cells if (obj := env.grid.get(x, y)) is None or obj.type == "key")
 
 
 def _problem_text(
@@ -155,6 +175,7 @@ def keycorridor_problem_text(env: gym.Env) -> str:
     base = cast(KeyCorridorEnv, env.unwrapped)
     layout = KeyCorridorLayout.find(base)
     statics = [f"(ball-in {layout.ball_room})"]
+    statics += [f"(roomy {room})" for room in layout.roomy]
     for door, rooms in layout.doors.items():
         statics += [f"(door-of {door} {room})" for room in rooms]
         statics.append(f"({'lock' if door == layout.lock_door else 'plain'}-door {door})")
@@ -181,6 +202,7 @@ def keycorridor_universe_text(rows: int = MAX_ROWS) -> str:
     statics += [f"(lock-door {door})" for door in doors]
     rooms = ["hall"] + [room_name(c, r) for c in (0, 2) for r in range(rows)]
     statics += [f"(ball-in {room})" for room in rooms]
+    statics += [f"(roomy {room})" for room in rooms]
     # Placeholders that make the file solvable as it is, for `sb3-prl plan`.
     init = ["(in hall)", "(facing nothing)", "(hands-free)"]
     init += [f"(closed {door})" for door in doors]
