@@ -3,8 +3,9 @@
 KeyCorridorS{size}R{rows} is a grid of rooms, ``rows`` high and three wide: the middle
 column is one hallway, the side rooms hang off it. One room on the right is locked, with
 the ball in it; the key lies in a room on the left; closed doors, some between side
-rooms, keep everything reachable. Which doors exist, which one is locked and where the
-ball is change with every layout, so they are *static facts of the problem*, written by
+rooms, keep everything reachable. Which doors exist, which one is locked, where the ball
+is and which rooms have floor to put the key down on (``roomy``: the one-cell hall of
+S3R1 has none) change with every layout, so they are *static facts of the problem*, written by
 :func:`keycorridor_problem_text` after each reset (the wrapper's ``problem_fn``) and
 grounded once per distinct layout (the wrapper caches tasks by problem text).
 
@@ -168,7 +169,7 @@ def keycorridor_problem_text(env: gym.Env) -> str:
     """The problem of the layout the base env holds now: the wrapper's ``problem_fn``.
 
     Static facts: ``door-of`` for each door and both its rooms, ``plain-door`` or
-    ``lock-door``, ``ball-in``. The fluent ``:init`` facts (the agent in the hall, the
+    ``lock-door``, ``ball-in``, ``roomy`` for rooms with two free cells or more. The fluent ``:init`` facts (the agent in the hall, the
     doors' states, the key's room) are placeholders that atoms() replaces; with them the
     text is a complete problem for ``sb3-prl plan``.
     """
