@@ -167,7 +167,9 @@ def test_every_unlockpickup_subgoal_is_reached_directly() -> None:
         assert play_scripted(env, seed) == 0
 
 
-@pytest.mark.parametrize("env_id", [f"MiniGrid-KeyCorridor{v}-v0" for v in ("S3R1", "S3R2", "S3R3", "S4R3")])
+@pytest.mark.parametrize(
+    "env_id", [f"MiniGrid-KeyCorridor{v}-v0" for v in ("S3R1", "S3R2", "S3R3", "S4R3")]
+)
 def test_keycorridor_is_won_with_at_most_a_turn_away_from_a_door(env_id: str) -> None:
     env = make_keycorridor_prl_env(env_id)
     deviations = [play_scripted(env, seed, facing_may_change=True) for seed in range(4)]

@@ -169,9 +169,10 @@ def keycorridor_problem_text(env: gym.Env) -> str:
     """The problem of the layout the base env holds now: the wrapper's ``problem_fn``.
 
     Static facts: ``door-of`` for each door and both its rooms, ``plain-door`` or
-    ``lock-door``, ``ball-in``, ``roomy`` for rooms with two free cells or more. The fluent ``:init`` facts (the agent in the hall, the
-    doors' states, the key's room) are placeholders that atoms() replaces; with them the
-    text is a complete problem for ``sb3-prl plan``.
+    ``lock-door``, ``ball-in``, ``roomy`` for rooms with two free cells or more. The
+    fluent ``:init`` facts (the agent in the hall, the doors' states, the key's room) are
+    placeholders that atoms() replaces; with them the text is a complete problem for
+    ``sb3-prl plan``.
     """
     base = cast(KeyCorridorEnv, env.unwrapped)
     layout = KeyCorridorLayout.find(base)
