@@ -10,7 +10,9 @@ one size, so unseen seeds only):
 - ``prl-dqn``: SB3's DQN under PlannerGuidedWrapper (planner subgoals, intrinsic reward);
 - ``dqn``: SB3's DQN on the same observation with the game's own (extrinsic) reward;
 - ``hdqn``: h-DQN (:class:`sb3_prl.hdqn.HDQN`, a learned meta-controller), where the
-  package has it.
+  package has it;
+- ``random`` (not run by default): uniformly random actions on the flat env, no
+  training: how often the game is won by chance, the floor under every other row.
 
 All three see the same observation, features of the egocentric 7x7 view that read the
 same at every distance and on every grid
@@ -50,7 +52,8 @@ from sb3_prl.common.contract import GAME_EPISODE, SubgoalChooser
 from sb3_prl.evaluation import evaluate_games
 from sb3_prl.hdqn import HDQN
 
-METHODS = ("prl-dqn", "dqn", "hdqn")
+METHODS = ("prl-dqn", "dqn", "hdqn")  # run by default
+ALL_METHODS = (*METHODS, "random")
 
 # Shared by the three methods; gamma is per method (GAMMAS): PRL's subgoals are a few
 # steps away, flat DQN's one reward is a whole game away.
@@ -65,7 +68,7 @@ DOORKEY_DQN: dict[str, Any] = {
     "exploration_final_eps": 0.05,
     "policy_kwargs": {"net_arch": [256, 256]},
 }
-GAMMAS: dict[str, float] = {"prl-dqn": 0.95, "hdqn": 0.95, "dqn": 0.99}
+GAMMAS: dict[str, float | None] = {"prl-dqn": 0.95, "hdqn": 0.95, "dqn": 0.99, "random": None}
 
 
 @dataclass
@@ -232,6 +235,7 @@ ENV_MAKERS: dict[str, Callable[[int | str, GeneralizeConfig, Sequence[int] | Non
     "prl-dqn": _prl_env,
     "hdqn": _prl_env,
     "dqn": _flat_env,
+    "random": _flat_env,
 }
 
 
@@ -241,9 +245,9 @@ def observation_name(near: int, view_size: int) -> str:
     return f"EgocentricFeatures(near={near}{view})"
 
 
-def method_gamma(method: str, config: GeneralizeConfig) -> float:
+def method_gamma(method: str, config: GeneralizeConfig) -> float | None:
     """GAMMAS' value for ``method``, or ``config.prl_gamma`` for the PRL methods."""
-    if config.prl_gamma is not None and method != "dqn":
+    if config.prl_gamma is not None and method in ("prl-dqn", "hdqn"):
         return config.prl_gamma
     return GAMMAS[method]
 
@@ -278,9 +282,23 @@ class Progress(BaseCallback):
         return True
 
 
-def train_method(method: str, config: GeneralizeConfig) -> tuple[BaseAlgorithm, float]:
+class RandomActions:
+    """The ``random`` method: a uniformly random action whatever it sees (seeded)."""
+
+    def __init__(self, n_actions: int, seed: int) -> None:
+        self.n_actions, self.rng = n_actions, np.random.default_rng(seed)
+
+    def predict(self, observation: Any, deterministic: bool = True) -> tuple[Any, None]:
+        return np.asarray(self.rng.integers(self.n_actions)), None
+
+
+def train_method(method: str, config: GeneralizeConfig) -> tuple[Any, float]:
     """Train ``method`` on the training layouts (one env per training size, side by side)."""
     make = ENV_MAKERS[method]
+    if method == "random":  # nothing to train
+        space = make(config.train_sizes[0], config, None).action_space
+        assert isinstance(space, gym.spaces.Discrete)
+        return RandomActions(int(space.n), config.seed), 0.0
     seeds = range(*config.train_seeds)
 
     def env_of(size: int | str) -> Callable[[], gym.Env]:
@@ -326,7 +344,7 @@ class EpsilonGreedy:
 
 
 def evaluate_method(
-    method: str, model: BaseAlgorithm, size: int | str, config: GeneralizeConfig, epsilon: float
+    method: str, model: Any, size: int | str, config: GeneralizeConfig, epsilon: float
 ) -> dict[str, float]:
     """Play the test seeds of ``size`` once each: success rate, reward, game length."""
     env = ENV_MAKERS[method](size, config, None)
@@ -353,9 +371,9 @@ def run_generalization(
     :return: one record per method x test set (the train set is the config's one).
     """
     methods = list(config.methods)
-    unknown = set(methods) - set(METHODS)
+    unknown = set(methods) - set(ALL_METHODS)
     if unknown:
-        raise ValueError(f"unknown methods {sorted(unknown)}; choose from {METHODS}")
+        raise ValueError(f"unknown methods {sorted(unknown)}; choose from {ALL_METHODS}")
     records = []
     for method in methods:
         log(f"{method}: training {config.steps} steps on {config.train_set()}")
@@ -363,7 +381,8 @@ def run_generalization(
         log(f"{method}: trained in {wall_s:.0f} s")
         for size in config.test_sizes:
             result = evaluate_method(method, model, size, config, config.epsilon)
-            greedy = evaluate_method(method, model, size, config, 0.0) if config.epsilon else result
+            noisy = config.epsilon and method != "random"  # random: greedy is the same
+            greedy = evaluate_method(method, model, size, config, 0.0) if noisy else result
             record = {
                 "method": method,
                 "env": config.family.name,
@@ -372,7 +391,7 @@ def run_generalization(
                 "success_rate": result["success_rate"],
                 "mean_reward": round(result["mean_reward"], 4),
                 "episodes": config.test_seeds[1] - config.test_seeds[0],
-                "steps": config.steps,
+                "steps": 0 if method == "random" else config.steps,
                 "command": config.command,
                 "mean_length": result["mean_length"],
                 "seed": config.seed,

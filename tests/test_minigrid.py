@@ -646,6 +646,15 @@ def test_set_overrides_a_hyperparameter_and_keeps_a_record_per_value(tmp_path: A
             study.main([*base, "--set", bad])
 
 
+def test_the_random_row_trains_nothing_and_wins_some_5x5_games_by_chance(tmp_path: Any) -> None:
+    out = tmp_path / "generalization.json"
+    args = ["--methods", "random", "--test-sizes", "5", "--test-seeds", "1000-1039"]
+    assert generalize_benchmark().main([*args, "--out", str(out), "--no-plot"]) == 0
+    (record,) = json.loads(out.read_text())
+    assert record["steps"] == 0 and record["gamma"] is None
+    assert 0.0 < record["success_rate"] < 0.5  # the floor under the trained rows
+
+
 def doorkey_loops_benchmark() -> ModuleType:
     """benchmarks/doorkey_loops.py, the loop finder."""
     return benchmark_module("doorkey_loops.py")
