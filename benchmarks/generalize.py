@@ -263,6 +263,7 @@ class Progress(BaseCallback):
         self.every, self.log = every, log
         self.rewards: deque[float] = deque(maxlen=100)
         self.games = 0
+        self.curve: list[dict[str, float]] = []  # one point per line printed
         self.start = time.perf_counter()
 
     def _on_step(self) -> bool:
@@ -275,6 +276,14 @@ class Progress(BaseCallback):
             rate = np.mean([r > 0 for r in self.rewards]) if self.rewards else 0.0
             mean = np.mean(self.rewards) if self.rewards else 0.0
             speed = self.num_timesteps / (time.perf_counter() - self.start)
+            self.curve.append(
+                {
+                    "steps": self.num_timesteps,
+                    "games": self.games,
+                    "success_rate": round(float(rate), 3),
+                    "mean_reward": round(float(mean), 4),
+                }
+            )
             self.log(
                 f"  {self.num_timesteps} steps, {self.games} games, last 100: "
                 f"success {rate:.0%}, reward {mean:.2f}; {speed:.0f} steps/s"
@@ -292,8 +301,14 @@ class RandomActions:
         return np.asarray(self.rng.integers(self.n_actions)), None
 
 
-def train_method(method: str, config: GeneralizeConfig) -> tuple[Any, float]:
-    """Train ``method`` on the training layouts (one env per training size, side by side)."""
+def train_method(
+    method: str, config: GeneralizeConfig, progress: Progress | None = None
+) -> tuple[Any, float]:
+    """Train ``method`` on the training layouts (one env per training size, side by side).
+
+    :param progress: the callback that prints (and keeps) the training curve; default a
+        fresh one, a line every 5% of the budget.
+    """
     make = ENV_MAKERS[method]
     if method == "random":  # nothing to train
         space = make(config.train_sizes[0], config, None).action_space
@@ -312,7 +327,9 @@ def train_method(method: str, config: GeneralizeConfig) -> tuple[Any, float]:
         policy = "MlpPolicy" if method == "dqn" else "MultiInputPolicy"
         model = DQN(policy, venv, seed=config.seed, **params)
     start = time.perf_counter()
-    model.learn(config.steps, callback=Progress(max(config.steps // 20, 1)))
+    if progress is None:
+        progress = Progress(max(config.steps // 20, 1))
+    model.learn(config.steps, callback=progress)
     wall_s = time.perf_counter() - start
     venv.close()
     return model, wall_s
@@ -377,7 +394,8 @@ def run_generalization(
     records = []
     for method in methods:
         log(f"{method}: training {config.steps} steps on {config.train_set()}")
-        model, wall_s = train_method(method, config)
+        progress = Progress(max(config.steps // 20, 1), log)
+        model, wall_s = train_method(method, config, progress)
         log(f"{method}: trained in {wall_s:.0f} s")
         for size in config.test_sizes:
             result = evaluate_method(method, model, size, config, config.epsilon)
@@ -402,6 +420,8 @@ def run_generalization(
                 "greedy_success_rate": greedy["success_rate"],
                 "greedy_mean_reward": round(greedy["mean_reward"], 4),
             }
+            if progress.curve:  # training games: success of the last 100, every 5%
+                record["train_curve"] = progress.curve
             if config.overrides:
                 record["overrides"] = dict(config.overrides)
             records.append(record)

@@ -540,7 +540,9 @@ def test_the_study_scores_an_oracle_at_one_and_a_still_agent_at_zero(
         monkeypatch.setitem(study.ENV_MAKERS, method, keep)
     oracle = Oracle(envs)
     models = {"prl-dqn": oracle, "hdqn": oracle, "dqn": NeverMoves()}
-    monkeypatch.setattr(study, "train_method", lambda method, config: (models[method], 0.0))
+    monkeypatch.setattr(
+        study, "train_method", lambda method, config, progress=None: (models[method], 0.0)
+    )
     config = study.GeneralizeConfig(
         test_sizes=(5, 8),
         test_seeds=(1000, 1003),
@@ -594,6 +596,8 @@ def test_generalize_smoke_run_writes_records_table_and_plot(tmp_path: Any, capsy
     printed = capsys.readouterr().out
     assert "| DoorKey-8x8 seeds 1000-1001 |" in printed
     assert printed.count("  200 steps, ") == 3  # progress: the last of 20 lines, per method
+    assert records[0]["train_curve"][-1]["steps"] == 200  # the curve, kept in the record
+    assert len(records[0]["train_curve"]) == 20
     assert generalize_benchmark().format_table(records).count("\n") == 3
 
 
