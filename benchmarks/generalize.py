@@ -91,7 +91,7 @@ class GeneralizeConfig:
     hyperparams: dict[str, Any] = field(default_factory=lambda: dict(DOORKEY_DQN))
     overrides: dict[str, Any] = field(default_factory=dict)  # on top of hyperparams
     out: str = "benchmarks/results/generalization.json"
-    plot: str | None = "benchmarks/results/generalization.png"
+    plot: str | None = "benchmarks/results/generalization_{env}.png"  # see write_results
     command: str = ""
 
     @property
@@ -444,8 +444,16 @@ def write_results(records: list[dict[str, Any]], config: GeneralizeConfig) -> No
     tmp = out.with_suffix(".json.tmp")
     tmp.write_text(json.dumps([*kept, *records], indent=2) + "\n", encoding="utf-8")
     tmp.replace(out)
-    if config.plot:
-        plot_results(records, Path(config.plot))
+    if config.plot:  # every run on this family and observation so far, this one's included
+        family, observation = config.family.name, records[0]["observation"]
+        plot_results(
+            [
+                r
+                for r in [*kept, *records]
+                if r["env"] == family and r["observation"] == observation
+            ],
+            Path(config.plot.format(env=config.env)),
+        )
 
 
 def _record_key(record: dict[str, Any]) -> tuple[Any, ...]:
@@ -482,20 +490,32 @@ def plot_results(records: list[dict[str, Any]], out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    methods = list(dict.fromkeys(r["method"] for r in records))
+    def run(record: dict[str, Any]) -> str:  # one bar per training run
+        return f"{record['method']}, {record['steps'] // 1000}k steps, seed {record['seed']}"
+
+    runs = list(dict.fromkeys(run(r) for r in records))
     tests = list(dict.fromkeys(r["test_set"] for r in records))
-    cell = {(r["method"], r["test_set"]): r["success_rate"] for r in records}
-    width = 0.8 / max(1, len(methods))
-    fig, ax = plt.subplots(figsize=(7, 3.8))
-    for i, method in enumerate(methods):
-        xs = np.arange(len(tests)) + (i - (len(methods) - 1) / 2) * width
-        ax.bar(xs, [100 * cell.get((method, t), 0.0) for t in tests], width, label=method)
+    cell = {(run(r), r["test_set"]): r for r in records}
+    width = 0.8 / max(1, len(runs))
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for i, name in enumerate(runs):
+        xs = np.arange(len(tests)) + (i - (len(runs) - 1) / 2) * width
+        found = [cell.get((name, t)) for t in tests]
+        noisy = [100 * r["success_rate"] if r else 0.0 for r in found]
+        greedy = [
+            100 * r.get("greedy_success_rate", r["success_rate"]) if r else 0.0 for r in found
+        ]
+        bars = ax.bar(xs, noisy, width, label=name, alpha=0.45)
+        ax.bar(xs, greedy, width * 0.5, color=bars.patches[0].get_facecolor(), alpha=1.0)
     ax.set_xticks(np.arange(len(tests)), [t.replace(" seeds ", "\nseeds ") for t in tests])
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(0, 105)
     train_sets = sorted({r["train_set"] for r in records})
-    ax.set_title(f"zero-shot, trained on {', '.join(train_sets)}", fontsize=9)
-    ax.legend(fontsize=8)
+    ax.set_title(
+        f"zero-shot, trained on {', '.join(train_sets)} (pale: epsilon 0.05; dark: greedy)",
+        fontsize=9,
+    )
+    ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.16))
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
@@ -541,7 +561,11 @@ def _parser() -> argparse.ArgumentParser:
         "(a Python literal; repeatable); recorded in each record's 'overrides'",
     )
     parser.add_argument("--out", default="benchmarks/results/generalization.json")
-    parser.add_argument("--plot", default="benchmarks/results/generalization.png")
+    parser.add_argument(
+        "--plot",
+        default="benchmarks/results/generalization_{env}.png",
+        help="the PNG of every run on this env and observation so far ({env}: --env)",
+    )
     parser.add_argument("--no-plot", action="store_true")
     return parser
 
@@ -590,7 +614,8 @@ def main(argv: Sequence[str] | None = None, prog: str = "python benchmarks/gener
     )
     records = run_generalization(config)
     print(format_table(records))
-    print(f"wrote {config.out}" + (f" and {config.plot}" if config.plot else ""))
+    plot = config.plot.format(env=config.env) if config.plot else None
+    print(f"wrote {config.out}" + (f" and {plot}" if plot else ""))
     return 0
 
 
