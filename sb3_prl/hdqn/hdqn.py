@@ -84,7 +84,9 @@ class HDQN(DQN):
         (``wrapper.task.actions``).
     :param mask_subgoals: in ``"learned"`` mode, choose only subgoals whose
         preconditions hold now (those whose preconditions never hold otherwise cost a
-        whole wasted controller episode each).
+        whole wasted controller episode each). Masked or not, the choice is among the
+        ground actions of the task the env plans on now (``task_subgoals()``): with a
+        ``problem_fn`` a layout has only some of the universe's.
     :param subgoal_success_window: attempts per subgoal that its success rate, and so its
         ε, is computed over; short enough that ε follows the controller's progress.
     :param meta_learning_rate: the meta-controller's learning rate (default: the
