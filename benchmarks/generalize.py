@@ -460,7 +460,8 @@ def _record_key(record: dict[str, Any]) -> tuple[Any, ...]:
     """What one record measures: a rerun of the same replaces it."""
     fields = ("method", "env", "train_set", "test_set", "seed", "steps", "observation")
     overrides = tuple(sorted((k, repr(v)) for k, v in record.get("overrides", {}).items()))
-    gamma = record.get("gamma", GAMMAS[record["method"]])
+    # the first records have no gamma: the method's default then
+    gamma = record["gamma"] if "gamma" in record else GAMMAS.get(record["method"])
     return (*(record.get(f) for f in fields), gamma, overrides)
 
 
