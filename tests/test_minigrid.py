@@ -659,6 +659,17 @@ def test_the_random_row_trains_nothing_and_wins_some_5x5_games_by_chance(tmp_pat
     assert 0.0 < record["success_rate"] < 0.5  # the floor under the trained rows
 
 
+def test_records_of_methods_this_version_lacks_are_kept(tmp_path: Any) -> None:
+    # A file written by another version may hold methods this one does not know.
+    study = generalize_benchmark()
+    out = tmp_path / "generalization.json"
+    theirs = {"method": "someone-elses", "env": "MiniGrid-DoorKey", "test_set": "x"}
+    out.write_text(json.dumps([theirs]))
+    ours = {"method": "dqn", "env": "MiniGrid-DoorKey", "test_set": "x", "gamma": 0.99}
+    study.write_results([ours], study.GeneralizeConfig(out=str(out), plot=None))
+    assert json.loads(out.read_text()) == [theirs, ours]
+
+
 def doorkey_loops_benchmark() -> ModuleType:
     """benchmarks/doorkey_loops.py, the loop finder."""
     return benchmark_module("doorkey_loops.py")
