@@ -246,7 +246,12 @@ def observation_name(near: int, view_size: int) -> str:
 
 
 def method_gamma(method: str, config: GeneralizeConfig) -> float | None:
-    """GAMMAS' value for ``method``, or ``config.prl_gamma`` for the PRL methods."""
+    """GAMMAS' value for ``method``, or ``config.prl_gamma`` for the PRL methods, or a
+    ``--set gamma=`` override for every trained method."""
+    if method == "random":
+        return None
+    if "gamma" in config.overrides:
+        return float(config.overrides["gamma"])
     if config.prl_gamma is not None and method in ("prl-dqn", "hdqn"):
         return config.prl_gamma
     return GAMMAS[method]

@@ -645,6 +645,8 @@ def test_set_overrides_a_hyperparameter_and_keeps_a_record_per_value(tmp_path: A
         {"exploration_fraction": 0.9},
     ]
     assert records[1]["command"].endswith("--set exploration_fraction=0.9")
+    assert study.main([*base, "--set", "gamma=0.9"]) == 0
+    assert json.loads(out.read_text())[-1]["gamma"] == 0.9  # the record says what was run
     for bad, message in (("exploration_fraction", "KEY=VALUE"), ("gamma=high", "literal")):
         with pytest.raises(ValueError, match=message):
             study.main([*base, "--set", bad])
