@@ -497,13 +497,20 @@ def plot_results(records: list[dict[str, Any]], out: Path) -> None:
     import matplotlib.pyplot as plt
 
     def run(record: dict[str, Any]) -> str:  # one bar per training run
-        return f"{record['method']}, {record['steps'] // 1000}k steps, seed {record['seed']}"
+        if record["method"] == "random":
+            return "random actions"
+        gamma = record["gamma"] if "gamma" in record else GAMMAS.get(record["method"])
+        steps, seed = record["steps"] // 1000, record["seed"]
+        name = f"{record['method']} gamma {gamma}, {steps}k steps, seed {seed}"
+        others = {k: v for k, v in record.get("overrides", {}).items() if k != "gamma"}
+        return name + "".join(f", {k}={v}" for k, v in others.items())
 
     runs = list(dict.fromkeys(run(r) for r in records))
     tests = list(dict.fromkeys(r["test_set"] for r in records))
     cell = {(run(r), r["test_set"]): r for r in records}
     width = 0.8 / max(1, len(runs))
-    fig, ax = plt.subplots(figsize=(8, 5))
+    fig, ax = plt.subplots(figsize=(10, 5))
+    palette = [*plt.get_cmap("tab10").colors, *plt.get_cmap("Dark2").colors]  # type: ignore[attr-defined]
     for i, name in enumerate(runs):
         xs = np.arange(len(tests)) + (i - (len(runs) - 1) / 2) * width
         found = [cell.get((name, t)) for t in tests]
@@ -511,8 +518,9 @@ def plot_results(records: list[dict[str, Any]], out: Path) -> None:
         greedy = [
             100 * r.get("greedy_success_rate", r["success_rate"]) if r else 0.0 for r in found
         ]
-        bars = ax.bar(xs, noisy, width, label=name, alpha=0.45)
-        ax.bar(xs, greedy, width * 0.5, color=bars.patches[0].get_facecolor(), alpha=1.0)
+        colour = palette[i % len(palette)]
+        ax.bar(xs, noisy, width, label=name, color=colour, alpha=0.45)
+        ax.bar(xs, greedy, width * 0.5, color=colour)
     ax.set_xticks(np.arange(len(tests)), [t.replace(" seeds ", "\nseeds ") for t in tests])
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(0, 105)
@@ -521,10 +529,10 @@ def plot_results(records: list[dict[str, Any]], out: Path) -> None:
         f"zero-shot, trained on {', '.join(train_sets)} (pale: epsilon 0.05; dark: greedy)",
         fontsize=9,
     )
-    ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.16))
+    ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.16))
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=110, bbox_inches="tight")
     plt.close(fig)
 
 
