@@ -256,11 +256,16 @@ class Progress(BaseCallback):
 
 
 def portable(settings: dict[str, Any]) -> dict[str, Any]:
-    """Settings with paths inside the repository made relative to it (no machine paths)."""
+    """Settings with paths inside the repository made relative to it (no machine paths).
+
+    Paths are compared as paths, not as strings: ``<checkout>out`` starts with the string
+    ``<checkout>`` but lies beside it, and is kept as it is (a 1M-step run once lost its
+    record at the very end to that mistake).
+    """
     root = Path(__file__).resolve().parents[1]
     out = dict(settings)
     for key, value in settings.items():
-        if isinstance(value, str) and value.startswith(str(root)):
+        if isinstance(value, str) and Path(value).is_relative_to(root):
             out[key] = str(Path(value).relative_to(root))
     return out
 
@@ -346,10 +351,12 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
         "reset to door, game over or time limit), restores included in their rewards",
         "command": "python benchmarks/montezuma.py " + " ".join(sys.argv[1:]),
     }
-    model.save(out / f"{name}_model.zip")
+    # The record first: it is what hours of training were for, and saving the model or
+    # closing the envs may still fail.
     tmp = out / f"{name}.json.tmp"
     tmp.write_text(json.dumps(record, indent=2))
     tmp.replace(out / f"{name}.json")
+    model.save(out / f"{name}_model.zip")
     env.close()
     eval_env.close()
     return record

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from sb3_prl.common.errors import ConfigError
+from sb3_prl.common.errors import CheckpointWriteError, ConfigError
 from sb3_prl.planning import GroundedTask, PlanningError, make_planner
 
 DEFAULT_EVAL_GAMES = 50  # train, evaluate and publish (sb3_prl.training.DEFAULT_EVAL_GAMES)
@@ -82,13 +82,25 @@ def _build_parser() -> argparse.ArgumentParser:
     train.add_argument("--runs-dir", default="runs")
     train.add_argument("--env-kwargs", type=_json_arg, default={}, help="JSON object")
     train.add_argument(
+        "--conf",
+        default=None,
+        metavar="FILE",
+        help="a YAML of rl-zoo's format whose entry for --env replaces zoo_configs/<algo>.yml's",
+    )
+    train.add_argument(
         "--hyperparams",
         type=_json_arg,
         default={},
-        help="JSON object, over zoo_configs/<algo>.yml's entry for --env",
+        help="JSON object, over the entry for --env (of --conf, else zoo_configs/<algo>.yml)",
     )
     train.add_argument("--eval-games", type=int, default=DEFAULT_EVAL_GAMES)
     train.add_argument("--checkpoint-freq", type=int, default=5_000)
+    train.add_argument(
+        "--keep-checkpoints",
+        type=int,
+        default=2,
+        help="newest checkpoints kept on disk (default 2; each holds the replay buffer)",
+    )
     train.add_argument("--tensorboard-log", default=None)
     train.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     train.add_argument(
@@ -168,7 +180,15 @@ def _set_threads(threads: int) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from sb3_prl.training import TrainConfig, apply_zoo_defaults, load_config, train, zoo_steps
+    from sb3_prl.training import (
+        TrainConfig,
+        apply_zoo_defaults,
+        factory_keywords,
+        import_gym_packages,
+        load_config,
+        train,
+        zoo_steps,
+    )
 
     _set_threads(args.threads)
     if args.resume:
@@ -182,32 +202,48 @@ def _train(args: argparse.Namespace) -> int:
         env_id=args.env,
         algo=args.algo,
         policy=args.policy,
-        total_timesteps=args.steps or zoo_steps(args.env, args.algo),
+        total_timesteps=args.steps or zoo_steps(args.env, args.algo, args.conf),
         seed=args.seed,
         env_kwargs=args.env_kwargs,
         n_eval_games=args.eval_games,
         name=args.name,
         runs_dir=args.runs_dir,
         checkpoint_freq=args.checkpoint_freq,
+        keep_checkpoints=args.keep_checkpoints,
         tensorboard_log=args.tensorboard_log,
         gym_packages=list(args.gym_packages),
     )
-    note = apply_zoo_defaults(config)
+    note = apply_zoo_defaults(config, args.conf)
     if note:
         print(note)
+    import_gym_packages(list(args.gym_packages))
+    if "check_finite" in (factory_keywords(config.env_id) or ()):
+        # A NaN from the env is named where it appears, not found as a NaN loss later.
+        config.env_kwargs.setdefault("check_finite", True)
     config.hyperparams = {**(config.hyperparams or {}), **args.hyperparams}
     result = train(config, progress_bar=not args.no_progress, force=args.force)
     _report(config, result)
     return 0
 
 
+def _success_means(env: Any) -> str:
+    """What a game's success is, in words: its planning goal, else the env's own flag."""
+    from sb3_prl.wrapper import find_prl_wrapper
+
+    prl = find_prl_wrapper(env)
+    if prl is None:
+        return "games the env reports as is_success"
+    goal = " ".join(sorted(prl.task.goal))
+    return f"games that reach the planning goal {goal}"
+
+
 def _report(config: Any, result: Any) -> None:
     evaluation = result.evaluation
     print(
         f"trained {config.total_timesteps} steps in {result.wall_s:.1f} s; "
-        f"evaluation over {evaluation.n_games} games: success rate "
-        f"{evaluation.success_rate:.0%}, reward {evaluation.mean_reward:.2f} "
-        f"± {evaluation.std_reward:.2f}"
+        f"evaluation over {evaluation.n_games} greedy games: success rate "
+        f"{evaluation.success_rate:.0%} (games that reach the PDDL problem's goal), "
+        f"reward {evaluation.mean_reward:.2f} ± {evaluation.std_reward:.2f}"
     )
     print(f"saved model, config, monitor CSV and learning curve in {result.run_dir}")
 
@@ -251,7 +287,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     )
     print(f"{source.model_zip} ({source.kind}) on {config.env_id}, {result.n_games} games:")
     print(f"  extrinsic reward {result.mean_reward:.2f} ± {result.std_reward:.2f}")
-    print(f"  success rate {result.success_rate:.0%}, mean game length {result.mean_length:.1f}")
+    print(
+        f"  success rate {result.success_rate:.0%} ({_success_means(env)}), "
+        f"mean game length {result.mean_length:.1f}"
+    )
     for subgoal, rate in result.subgoal_success.items():
         print(f"  subgoal {subgoal}: {rate:.0%} of {result.subgoal_attempts[subgoal]}")
     if frames is not None:
@@ -352,7 +391,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     try:
         return commands[args.command](args)
-    except (PlanningError, ConfigError, FileNotFoundError, FileExistsError) as error:
+    except (
+        PlanningError,
+        ConfigError,
+        FileNotFoundError,
+        FileExistsError,  # a run folder held by another run, too
+        CheckpointWriteError,  # a full disk
+    ) as error:
         # What the user gave cannot be used: one line, no traceback. Anything else is a bug.
         print(f"sb3-prl {args.command}: error: {error}", file=sys.stderr)
         return 2

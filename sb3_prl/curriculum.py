@@ -16,9 +16,12 @@ budget and the skills behind it starve. :class:`SubgoalCurriculum` sits between 
   subgoal to restore is drawn with weight ``max(rehearsal, 1 - success)``, ``success``
   being its success rate over its last ``window`` attempts: skills not yet mastered come
   first, mastered ones are rehearsed at the floor rate, so nothing is forgotten.
-- **Everything counts**: every step, restored or not; a restore is not a new game. A
-  game's time limit must count steps since its real reset, because an emulator restore
-  rewinds its frame counter: the PRL wrapper's ``max_game_steps`` does that.
+- **Everything counts**: every step is in exactly one game. A restore is not a new game:
+  its steps, and the restore itself, count in the game in progress. A restart ends that
+  game on the step whose attempt failed, with its ``game_episode`` and its Monitor row
+  (:meth:`PlannerGuidedWrapper.end_game`), as if the game had run out of time. A game's
+  time limit must count steps since its real reset, because an emulator restore rewinds
+  its frame counter: the PRL wrapper's ``max_game_steps`` does that.
 
 This is Go-Explore's "return" step, read per subgoal. It is a training protocol: it
 makes training games longer and their rewards a measure of the search. Evaluate a
@@ -37,6 +40,9 @@ from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
 from sb3_prl.wrapper import PlannerGuidedWrapper, PRLState, find_prl_wrapper
 
+Start = Literal["reset", "continue", "restart", "restore"]
+"""How an attempt starts (``info["curriculum_start"]``)."""
+
 
 class SubgoalCurriculum(gym.Wrapper):
     """Choose where each attempt starts: continue, restart, or an archived start.
@@ -44,6 +50,9 @@ class SubgoalCurriculum(gym.Wrapper):
     Wrap it around a PRL env (outside the :class:`PlannerGuidedWrapper`). The info of a
     reset says how the attempt started (``curriculum_start``: ``"reset"``, ``"continue"``,
     ``"restart"`` or ``"restore"``), and a game's ``game_episode`` counts its ``restores``.
+    How the next attempt starts is drawn in the step that ends a failed one, so that a
+    restart's ``game_episode`` (``truncated``) comes in that step's info, where SB3 and
+    Monitor see game ends.
 
     :param env: a PRL-wrapped env whose base env can be snapshotted (ALE, or an env with
         ``get_state()/set_state()``, see :mod:`sb3_prl.snapshots`).
@@ -109,9 +118,8 @@ class SubgoalCurriculum(gym.Wrapper):
         self.outcomes: dict[str, deque[bool]] = defaultdict(lambda: deque(maxlen=self.window))
         self.restores = 0
         self.starts: dict[str, int] = defaultdict(int)
-        self._game_restores = 0
-        self._last_failed = False
-        self._needs_reset = True
+        self._game_restores = 0  # restores since the game's real reset
+        self._next_start: Start = "reset"
 
     def success(self, subgoal: str) -> float:
         """A subgoal's success rate over its recent attempts (0 before the first)."""
@@ -132,42 +140,54 @@ class SubgoalCurriculum(gym.Wrapper):
     ) -> tuple[Any, dict[str, Any]]:
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        how = "continue"
-        if self._needs_reset or seed is not None or (options or {}).get("reset_game"):
+        how = self._next_start
+        if seed is not None or (options or {}).get("reset_game"):
             how = "reset"
-        elif self._last_failed:
-            draw = self._rng.random()
-            if draw < self.restore_prob and self._restorable():
-                how = "restore"
-            elif draw < self.restore_prob + self.restart_prob:
-                how = "restart"
         if how == "restore":
             obs, info = self._restore()
-        else:
-            if how == "restart":
-                options = {**(options or {}), "reset_game": True}
+        else:  # after a restart the PRL game is over already: this reset is a real one
             obs, info = self.env.reset(seed=seed, options=options)
             self._remember(str(info[keys.SUBGOAL]))
         if how in ("reset", "restart"):
             self._game_restores = 0
             self.main_line.update(info.get(keys.PLAN, ()))
-        self._needs_reset = False
-        self._last_failed = False
+        self._next_start = "continue"
         self.starts[how] += 1
         info["curriculum_start"] = how
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        """Step the game; where a failed attempt ends, choose how the next one starts.
+
+        The choice is made here, not at the next reset, because a restart ends the game in
+        progress, and a game is reported (``game_episode``, Monitor's row) in the info of
+        its last step: the step that failed. Reported at a reset, SB3 would never see it.
+        """
         obs, reward, terminated, truncated, info = self.env.step(action)
         outcome = attempt_outcome(info)
         if outcome is not None:
-            achieved = outcome is SubgoalOutcome.ACHIEVED
-            self.outcomes[str(info[keys.SUBGOAL])].append(achieved)
-            self._last_failed = not achieved
-        if keys.GAME_EPISODE in info:
+            self.outcomes[str(info[keys.SUBGOAL])].append(outcome is SubgoalOutcome.ACHIEVED)
+        game_over = keys.GAME_EPISODE in info
+        if game_over:
+            self._next_start = "reset"
+        elif outcome not in (None, SubgoalOutcome.ACHIEVED) and (terminated or truncated):
+            self._next_start = self._choose_start()
+            if self._next_start == "restart":
+                self.prl.end_game(info)
+                game_over = True
+        if game_over:
             info[keys.GAME_EPISODE] = {**info[keys.GAME_EPISODE], "restores": self._game_restores}
-            self._needs_reset = True
         return obs, reward, terminated, truncated, info
+
+    def _choose_start(self) -> Start:
+        """Where the attempt after a failed one starts (with nothing archived yet, the
+        restore share restarts)."""
+        draw = self._rng.random()
+        if draw < self.restore_prob and self._restorable():
+            return "restore"
+        if draw < self.restore_prob + self.restart_prob:
+            return "restart"
+        return "continue"
 
     def _remember(self, subgoal: str) -> None:
         """Offer the state this attempt starts from to the subgoal's reservoir."""

@@ -161,6 +161,10 @@ def build_model_repo(
             _model_card(config, repo_id, evaluation, how).save(staging / "README.md")
             progress.update(1)
 
+            # mkdtemp makes the staging folder 0700: a repository is for others to read.
+            staging.chmod(0o755)
+            for part in staging.iterdir():
+                part.chmod(0o644)
             if target.exists():
                 shutil.rmtree(target)
             staging.rename(target)

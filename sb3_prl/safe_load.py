@@ -13,8 +13,11 @@ can run whatever it likes on load. Here, by default, nothing is unpickled:
 - the weights are read by SB3 with ``torch.load(weights_only=True)``.
 
 Strings that name code in configs and env kwargs (``"module:name"`` atoms, wrapper
-classes, gym packages) are imported only from ``sb3_prl`` or from modules the user
-names. ``trust=True`` turns all of this off and loads the SB3 way.
+classes, gym packages, gym ids with a module part such as ``"pkg.mod:Taxi-v4"``) are
+imported only from ``sb3_prl`` or from modules the user names: :meth:`ImportPolicy.check`
+is the one gate. A config from elsewhere touches no file outside its folder either
+(:func:`confine_env_kwargs`): paths it names are dropped, and a planner command it
+names is refused. ``trust=True`` turns all of this off and loads the SB3 way.
 """
 
 from __future__ import annotations
@@ -39,41 +42,75 @@ class UntrustedModelError(ConfigError):
 
 
 # What a plain SB3 / sb3-prl / rl-zoo save refers to. Nothing is unpickled either way;
-# this only decides whether an entry looks like an honest save or a tampered one.
+# this only decides whether an entry looks like an honest save or a tampered one. A
+# global passes if it is one of numpy's and copyreg's rebuilders, named one by one, or a
+# class of these libraries that an honest save holds: a space, a policy, a buffer, a
+# torch module or optimizer, an enum, a schedule. Anything else (a function such as
+# numpy's ``runstring``, a class that opens files such as ``numpy.memmap`` or SB3's
+# ``Monitor``) is refused, whatever module it comes from.
 _PICKLE_MODULES = (
     "stable_baselines3",
     "sb3_prl",
     "sb3_contrib",
     "rl_zoo3",
     "gymnasium.spaces",
-    "numpy",
+    "numpy.random",
     "collections",
     "torch.nn",
     "torch.optim",
 )
-_PICKLE_GLOBALS = {
-    ("builtins", name)
-    for name in (
-        "object",
-        "dict",
-        "list",
-        "tuple",
-        "set",
-        "frozenset",
-        "int",
-        "float",
-        "bool",
-        "str",
-        "bytes",
-        "bytearray",
-        "complex",
-        "slice",
-        "range",
+_PICKLE_CLASSES = {
+    ("collections", "OrderedDict"),
+    ("collections", "deque"),
+    ("stable_baselines3.common.type_aliases", "TrainFreq"),
+    ("sb3_prl.exploration", "SubgoalExploration"),
+    ("sb3_prl.exploration", "_Stats"),
+}
+_NUMPY_REBUILDERS = {
+    (f"numpy{core}.{module}", name)
+    for core in (".core", "._core")
+    for module, name in (
+        ("multiarray", "_reconstruct"),
+        ("multiarray", "scalar"),
+        ("numeric", "_frombuffer"),
     )
-} | {("copyreg", "_reconstructor")}
+} | {
+    ("numpy", "dtype"),
+    ("numpy", "ndarray"),
+    ("numpy.random._pickle", "__bit_generator_ctor"),
+    ("numpy.random._pickle", "__generator_ctor"),
+    ("numpy.random._pickle", "__randomstate_ctor"),
+    ("numpy.random.bit_generator", "__pyx_unpickle_SeedSequence"),
+}
+_PICKLE_GLOBALS = (
+    {
+        ("builtins", name)
+        for name in (
+            "object",
+            "dict",
+            "list",
+            "tuple",
+            "set",
+            "frozenset",
+            "int",
+            "float",
+            "bool",
+            "str",
+            "bytes",
+            "bytearray",
+            "complex",
+            "slice",
+            "range",
+        )
+    }
+    | {("copyreg", "_reconstructor")}
+    | _NUMPY_REBUILDERS
+)
 
 _TRUST_HINT = "pass --trust (or trust=True) only if you trust whoever made it"
-_IMPORT_STRING = re.compile(r"^([A-Za-z_][\w.]*):([A-Za-z_][\w.]*)$")
+# "module:name" as importlib, the wrapper's resolve_callable and gym.make read it: a gym
+# id such as "pkg.mod:Taxi-v4" imports pkg.mod too, so the name may hold "-" and ".".
+_IMPORT_STRING = re.compile(r"^([A-Za-z_][\w.\-]*):([^\s:()]+)$")
 
 
 @dataclass(frozen=True)
@@ -123,11 +160,63 @@ class ImportPolicy:
 
     def check_strings(self, value: Any, what: str) -> None:
         """Check every ``"module:name"`` string inside ``value`` (dicts and lists walked):
-        the wrapper and the env factories import such strings (atoms, subgoal_fn, ...)."""
+        the wrapper and the env factories import such strings (atoms, subgoal_fn, a gym
+        id handed to ``gym.make``, ...)."""
         for path, text in _strings(value, what):
-            match = _IMPORT_STRING.match(text)
-            if match:
-                self.check(match[1], f"{path}={text!r}")
+            module = import_module_of(text)
+            if module is not None:
+                self.check(module, f"{path}={text!r}")
+
+
+def import_module_of(text: str) -> str | None:
+    """The module a string would make importlib or ``gym.make`` import, if any.
+
+    >>> import_module_of("pkg.payload:Taxi-v4"), import_module_of("(at key room)")
+    ('pkg.payload', None)
+    """
+    match = _IMPORT_STRING.match(text.strip())
+    return match[1] if match else None
+
+
+# Env kwargs that name files: a config from elsewhere may not make sb3-prl write there
+# (a monitor CSV over one of yours) or read from there (a domain outside its folder).
+_PATH_KWARGS = ("monitor_file", "domain", "problem", "video_folder", "video_path", "log_dir")
+
+
+def _is_path(value: Any) -> bool:
+    """A value that names a file rather than a bundled thing (``domain: keydoor``)."""
+    if not isinstance(value, str):
+        return value is not None and hasattr(value, "__fspath__")
+    return any(c in value for c in "/\\~") or Path(value).suffix != "" or value in (".", "..")
+
+
+def confine_env_kwargs(kwargs: Mapping[str, Any], source: str) -> tuple[dict[str, Any], list[str]]:
+    """A downloaded config's env kwargs, with every file it names dropped.
+
+    Returns the kwargs and the names dropped (to say so). A published folder brings its
+    own PDDL files, and its monitor and videos go where the user says, so nothing a
+    path in the config would do is needed. A planner ``command`` runs a program:
+    refused, as is anything :func:`confine_env_kwargs` cannot read.
+
+    :raises UntrustedModelError: for a planner command.
+    """
+    kept: dict[str, Any] = {}
+    dropped: list[str] = []
+    for key, value in kwargs.items():
+        if (key in _PATH_KWARGS or key.endswith(("_file", "_path", "_dir"))) and _is_path(value):
+            dropped.append(key)
+            continue
+        if key == "planner_kwargs" and isinstance(value, Mapping) and "command" in value:
+            raise UntrustedModelError(
+                f"{source}: env_kwargs.planner_kwargs.command={value['command']!r} would run "
+                f"that program: refused from a model you did not make; {_TRUST_HINT}"
+            )
+        kept[key] = (
+            dict(confine_env_kwargs(value, source)[0])
+            if key == "env_kwargs" and (isinstance(value, Mapping))
+            else value
+        )
+    return kept, dropped
 
 
 def _strings(value: Any, path: str) -> Iterator[tuple[str, str]]:
@@ -176,7 +265,46 @@ def pickled_globals(data: bytes) -> set[tuple[str, str]]:
 def _allowed_global(module: str, name: str) -> bool:
     if (module, name) in _PICKLE_GLOBALS:
         return True
-    return any(module == m or module.startswith(m + ".") for m in _PICKLE_MODULES)
+    if not any(module == m or module.startswith(m + ".") for m in _PICKLE_MODULES):
+        return False
+    # Importing a module of these installed libraries runs only the library's own code.
+    try:
+        found: Any = importlib.import_module(module)
+        for part in name.split("."):
+            found = getattr(found, part)
+    except (ImportError, AttributeError):
+        return False
+    if not isinstance(found, type):
+        return False
+    return (module, name) in _PICKLE_CLASSES or issubclass(found, _safe_bases())
+
+
+def _safe_bases() -> tuple[type, ...]:
+    """The classes whose subclasses an honest save pickles (imported on first use)."""
+    import enum
+
+    import numpy as np
+    import torch
+    from gymnasium.spaces import Space
+    from stable_baselines3.common.buffers import BaseBuffer
+    from stable_baselines3.common.policies import BasePolicy
+    from stable_baselines3.common.utils import ConstantSchedule, FloatSchedule, LinearSchedule
+
+    return (
+        Space,
+        BasePolicy,
+        BaseBuffer,
+        torch.nn.Module,
+        torch.optim.Optimizer,
+        enum.Enum,
+        FloatSchedule,
+        LinearSchedule,
+        ConstantSchedule,
+        np.random.BitGenerator,
+        np.random.SeedSequence,
+        np.random.Generator,
+        np.random.RandomState,
+    )
 
 
 def serialized_entries(path: Path) -> dict[str, bytes]:

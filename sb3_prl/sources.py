@@ -81,7 +81,12 @@ def _train_folder(folder: Path, model_zip: Path | None, imports: ImportPolicy) -
         raise FileNotFoundError(f"{zip_path} not found: the run did not finish{hint}")
     results_file = folder / "results.json"
     results = json.loads(results_file.read_text()) if results_file.is_file() else None
-    published = (folder / "domain.pddl").is_file() and (folder / "problem.pddl").is_file()
+    # Either file (or a link in its place) makes it a published folder: one without the
+    # other is an error then, not a silent fall-back to the bundled domain.
+    published = any(
+        (folder / name).is_file() or (folder / name).is_symlink()
+        for name in ("domain.pddl", "problem.pddl")
+    )
     return ModelSource(
         config=config,
         model_zip=zip_path,

@@ -31,16 +31,27 @@ import yaml
 from gymnasium import spaces
 from stable_baselines3 import DQN
 from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.monitor import Monitor, ResultsWriter, load_results
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
 
 from sb3_prl.common.errors import ConfigError
+from sb3_prl.common.kwargs import accepted_keywords, named_keywords, unknown_keywords_message
 from sb3_prl.evaluation import GameEvaluation, evaluate_games
 from sb3_prl.planning import PlanningError
+from sb3_prl.run_folder import (
+    RunCheckpoints,
+    checkpoints,
+    cut_monitor_logs,
+    restart_monitor_log,
+    run_lock,
+)
 from sb3_prl.safe_load import (
     ImportPolicy,
     UntrustedModelError,
+    confine_env_kwargs,
     inspect_entries,
     pickled_globals,
     rebuilt_objects,
@@ -53,6 +64,7 @@ from sb3_prl.zoo import (
     GameStatistics,
     algo_kwargs,
     apply_env_wrappers,
+    read_yaml,
     split_entry,
     zoo_entry,
     zoo_hyperparams,
@@ -78,6 +90,8 @@ class TrainConfig:
     :param env_wrapper: rl-zoo's ``env_wrapper`` spec: the env is made, put in a
         Monitor (game statistics), then wrapped, as rl-zoo does.
     :param gym_packages: modules imported before the env is made (they register it).
+    :param keep_checkpoints: how many of the newest checkpoints stay on disk (each holds
+        the replay buffer: tens of MB); the rest are deleted as new ones are written.
     """
 
     env_id: str = "sb3_prl/KeyDoor-PRL-v0"
@@ -91,6 +105,7 @@ class TrainConfig:
     name: str | None = None
     runs_dir: str = "runs"
     checkpoint_freq: int = 5_000
+    keep_checkpoints: int = 2
     subgoal_group: str = "schema"
     tensorboard_log: str | None = None
     env_wrapper: Any = None
@@ -118,11 +133,17 @@ class TrainResult:
     wall_s: float
 
 
-def apply_zoo_defaults(config: TrainConfig) -> str | None:
+def apply_zoo_defaults(config: TrainConfig, conf: str | Path | None = None) -> str | None:
     """Fill ``config.hyperparams`` (and policy, env wrapper, env kwargs) from the env's
-    entry in ``zoo_configs/<algo>.yml``; returns a note when there is none (SB3's defaults).
-    Keys it sets were unset: what the caller gave stays."""
-    entry, path = zoo_entry(config.env_id, config.algo)
+    entry in ``conf`` (a YAML of rl-zoo's format; default ``zoo_configs/<algo>.yml``);
+    returns a note when there is none (SB3's defaults). Keys it sets were unset: what
+    the caller gave stays.
+
+    :raises ConfigError: when ``conf`` is a file of the user's and has no such entry.
+    """
+    entry, path = zoo_entry(config.env_id, config.algo, conf)
+    if entry is None and conf is not None:
+        raise ConfigError(f"{path}: no entry for {config.env_id}")
     if entry is None:
         config.hyperparams = {} if config.hyperparams is None else config.hyperparams
         return (
@@ -142,9 +163,10 @@ def apply_zoo_defaults(config: TrainConfig) -> str | None:
     return None
 
 
-def zoo_steps(env_id: str, algo: str) -> int:
-    """The entry's ``n_timesteps``, else :data:`DEFAULT_STEPS`."""
-    entry, _ = zoo_entry(env_id, algo)
+def zoo_steps(env_id: str, algo: str, conf: str | Path | None = None) -> int:
+    """The entry's ``n_timesteps`` (of ``conf``, else the shipped file), else
+    :data:`DEFAULT_STEPS`."""
+    entry, _ = zoo_entry(env_id, algo, conf)
     return int(float((entry or {}).get("n_timesteps", DEFAULT_STEPS)))
 
 
@@ -242,13 +264,21 @@ def make_env(
     ``imports`` decides which modules the config may import (a model from elsewhere).
     """
     import_gym_packages(list(config.gym_packages), imports)
-    kwargs = {**config.env_kwargs, **extra}
+    own = config.env_kwargs
+    if not imports.trust:  # a config from elsewhere names no file of yours
+        own, dropped = confine_env_kwargs(own, imports.source or "config")
+        if dropped:
+            warnings.warn(
+                f"{imports.source}: env_kwargs {dropped} name files and are ignored in a "
+                "model from elsewhere (pass them yourself, or --trust)",
+                stacklevel=2,
+            )
+    kwargs = {**own, **extra}
     imports.check_strings(kwargs, "env_kwargs")
-    if ":" in config.env_id:
-        imports.check(config.env_id.partition(":")[0], f"env id {config.env_id!r}")
+    imports.check_strings(config.env_id, "env id")
     pddl = None
     if pddl_folder is not None:
-        pddl = (str(pddl_folder / "domain.pddl"), str(pddl_folder / "problem.pddl"))
+        pddl = folder_pddl(pddl_folder)
     if config.env_wrapper:
         # rl-zoo's order: the base env, its Monitor (games), then the wrappers.
         env: gym.Env = Monitor(_make(config.env_id, kwargs), monitor_file)
@@ -267,6 +297,26 @@ def make_env(
     return env
 
 
+def folder_pddl(folder: Path) -> tuple[str, str]:
+    """A published folder's own domain.pddl and problem.pddl: plain files inside it.
+
+    A symlink, or a file that resolves outside the folder, is refused without being
+    read: a folder from elsewhere must not make sb3-prl open (and echo) your files.
+    """
+    inside = folder.resolve()
+    found = []
+    for name in ("domain.pddl", "problem.pddl"):
+        path = folder / name
+        if path.is_symlink() or not path.resolve().is_relative_to(inside):
+            raise UntrustedModelError(
+                f"{folder}: {name} is a link or lies outside the folder: refused, unread"
+            )
+        if not path.is_file():
+            raise FileNotFoundError(f"{folder}: no {name} (a published folder holds its PDDL)")
+        found.append(str(path))
+    return found[0], found[1]
+
+
 def _make(env_id: str, kwargs: dict[str, Any]) -> gym.Env:
     """``gym.make``, an env factory's refusal of the kwargs turned into a ConfigError."""
     try:
@@ -274,7 +324,38 @@ def _make(env_id: str, kwargs: dict[str, Any]) -> gym.Env:
     except (TypeError, ValueError) as error:
         if isinstance(error, ConfigError | PlanningError):
             raise
-        raise ConfigError(f"{env_id} refuses env_kwargs {sorted(kwargs)}: {error}") from error
+        # Name the culprit only ("unexpected keyword argument 'bogus'"), not every key.
+        culprit = re.search(r"unexpected keyword argument '(\w+)'", str(error))
+        if culprit is not None:
+            accepted = factory_keywords(env_id)
+            message = unknown_keywords_message([culprit[1]], accepted, f"{env_id}")
+            if message is not None:
+                raise ConfigError(f"env_kwargs: {message}") from error
+            raise ConfigError(f"env_kwargs: {env_id} takes no {culprit[1]!r}") from error
+        raise ConfigError(f"{env_id} refuses its env_kwargs: {error}") from error
+
+
+def factory_keywords(env_id: str) -> set[str] | None:
+    """The keywords a registered id's entry point takes, where its signature says."""
+    try:
+        entry_point = gym.spec(env_id).entry_point
+        creator = (
+            gym.envs.registration.load_env_creator(entry_point)
+            if isinstance(entry_point, str)
+            else entry_point
+        )
+    except (gym.error.Error, ImportError, AttributeError, ValueError):
+        return None
+    if creator is None:
+        return None
+    names = accepted_keywords(creator)
+    if names is None and getattr(creator, "__module__", "").startswith("sb3_prl."):
+        # sb3_prl's factories hand their **kwargs to the PlannerGuidedWrapper.
+        from sb3_prl.wrapper import PlannerGuidedWrapper
+
+        wrapper = accepted_keywords(PlannerGuidedWrapper) or set()
+        names = named_keywords(creator) | (wrapper - {"env", "domain", "problem", "atoms"})
+    return names
 
 
 # --------------------------------------------------------------------------- models
@@ -306,7 +387,13 @@ def resolve_policy(policy: str, algo: type[BaseAlgorithm], imports: ImportPolicy
     """A policy alias of ``algo`` as it is, a dotted name (``sb3_prl.HDQNPolicy``) imported."""
     if policy in algo.policy_aliases or "." not in policy:
         return policy
-    return imports.import_object(policy, "policy")
+    found = imports.import_object(policy, "policy")
+    if not (isinstance(found, type) and issubclass(found, BasePolicy)):
+        raise ConfigError(
+            f"{imports.source or 'config'}: policy {policy!r} is a {type(found).__name__}, "
+            "not a policy class (a subclass of SB3's BasePolicy): refused"
+        )
+    return found
 
 
 def build_model(
@@ -315,15 +402,20 @@ def build_model(
     """A new model of the config's algorithm, policy and hyperparameters on ``env``."""
     algo = algo_class(config.algo)
     policy = resolve_policy(config.policy or default_policy(env.observation_space), algo, imports)
+    unknown = unknown_keywords_message(
+        config.hyperparams or {}, accepted_keywords(algo), f"{config.algo} ({algo.__name__})"
+    )
+    if unknown:
+        raise ConfigError(f"{unknown}: refused before anything was made")
     kwargs = {**algo_kwargs(config.hyperparams or {}, imports), **overrides}
     try:
         return algo(policy, env, **kwargs)
-    except (TypeError, ValueError) as error:  # the config's hyperparameters, refused
+    except (TypeError, ValueError) as error:  # a value the algorithm refuses
         if isinstance(error, ConfigError):
             raise
         raise ConfigError(
-            f"{config.algo} with policy {policy!r} on {config.env_id} refuses the "
-            f"hyperparameters {sorted(kwargs)}: {error}"
+            f"{config.algo} with policy {policy!r} on {config.env_id} refuses its "
+            f"hyperparameters: {error}"
         ) from error
 
 
@@ -341,8 +433,25 @@ _LOAD_ERRORS = (
 )
 
 
+def _rebuilt_from(config: TrainConfig, entries: dict[str, bytes]) -> str:
+    """Where rebuilt entries come from, with the algo to name when the zip is another's."""
+    saved_by = next((algo for key, algo in _ENTRY_OF_ALGO.items() if key in entries), None)
+    if saved_by is not None and saved_by != config.algo:
+        return f"the run's config (it was saved by {saved_by}: pass --algo {saved_by})"
+    return "the run's config"
+
+
+# Pickled entries only one algorithm's saves hold: their presence names the algorithm.
+_ENTRY_OF_ALGO = {"subgoal_exploration": "prl_dqn"}
+
+
 def _fresh_model(
-    path: Path, config: TrainConfig, env: gym.Env, imports: ImportPolicy, policy_ref: Any
+    path: Path,
+    config: TrainConfig,
+    env: gym.Env,
+    imports: ImportPolicy,
+    policy_ref: Any,
+    buffer_class: type | None = None,
 ) -> BaseAlgorithm:
     """A model built from the config on ``env``, whose attributes stand in for the zip's
     pickled entries. Its replay buffers are tiny: only its spaces and schedules count."""
@@ -351,6 +460,10 @@ def _fresh_model(
     if "meta_buffer_size" in inspect.signature(algo.__init__).parameters:
         small["meta_buffer_size"] = 16
     kwargs = {**algo_kwargs(config.hyperparams or {}, imports), **small}
+    if buffer_class is not None and "replay_buffer_class" not in kwargs:
+        kwargs["replay_buffer_class"] = buffer_class
+        if "replay_buffer_kwargs" not in kwargs:
+            kwargs["replay_buffer_kwargs"] = _plain_entry(path, "replay_buffer_kwargs") or {}
     kwargs.pop("seed", None)
     policy = policy_ref or resolve_policy(
         config.policy or default_policy(env.observation_space), algo, imports
@@ -364,6 +477,13 @@ def _fresh_model(
         ) from error
 
 
+def _plain_entry(path: Path, key: str) -> Any:
+    """An entry of the zip's ``data`` stored as plain JSON (no pickle), else None."""
+    with zipfile.ZipFile(path) as archive:
+        item = json.loads(archive.read("data")).get(key)
+    return None if isinstance(item, dict) and ":serialized:" in item else item
+
+
 def _policy_reference(path: Path, raw: bytes | None, algo: type[BaseAlgorithm]) -> Any:
     """The policy class the zip names, read statically: ``(module, name)`` of its pickle."""
     if raw is None:
@@ -375,9 +495,31 @@ def _policy_reference(path: Path, raw: bytes | None, algo: type[BaseAlgorithm]) 
     if name in algo.policy_aliases and algo.policy_aliases[name].__module__ == module:
         return name
     if module.startswith(("stable_baselines3.", "sb3_prl.", "sb3_contrib.")):
-        # pickled_globals refused anything else already; these are installed libraries.
-        return getattr(importlib.import_module(module), name)
+        # inspect_entries refused anything else already; these are installed libraries.
+        found = getattr(importlib.import_module(module), name, None)
+        if not (isinstance(found, type) and issubclass(found, BasePolicy)):
+            raise UntrustedModelError(
+                f"{path}: its policy_class names {module}.{name}, which is not a policy "
+                "class: refused, nothing was unpickled"
+            )
+        return found
     return None
+
+
+def _buffer_reference(raw: bytes | None) -> type | None:
+    """The replay buffer class the zip names, read statically, if it is a buffer of an
+    installed library: the model is rebuilt with it (a 3-step buffer's ``n_steps``
+    means nothing to SB3's own)."""
+    if raw is None:
+        return None
+    refs = pickled_globals(raw)
+    if len(refs) != 1:
+        return None
+    ((module, name),) = refs
+    if not module.startswith(("stable_baselines3.", "sb3_prl.", "sb3_contrib.")):
+        return None
+    found = getattr(importlib.import_module(module), name, None)
+    return found if isinstance(found, type) and issubclass(found, ReplayBuffer) else None
 
 
 def load_model(
@@ -420,8 +562,9 @@ def load_model(
             config = config or TrainConfig(algo=algo, hyperparams={})
             env = env if env is not None else make_env(config, imports=imports)
             policy_ref = _policy_reference(path, entries.get("policy_class"), cls)
-            fresh = _fresh_model(path, config, env, imports, policy_ref)
-            custom = rebuilt_objects(path, entries, fresh, "the run's config")
+            buffer = _buffer_reference(entries.get("replay_buffer_class"))
+            fresh = _fresh_model(path, config, env, imports, policy_ref, buffer)
+            custom = rebuilt_objects(path, entries, fresh, _rebuilt_from(config, entries))
     try:
         return cls.load(path, env=env, custom_objects=custom)
     except _LOAD_ERRORS as error:
@@ -433,22 +576,13 @@ def load_model(
 
 
 # ---------------------------------------------------------------------- run folders
-def checkpoints(run_dir: Path) -> list[tuple[int, Path, Path]]:
-    """Checkpoints whose model and replay buffer both exist, newest first: (step, zip, pkl)."""
-    found = []
-    for model_zip in (run_dir / "checkpoints").glob("model_*_steps.zip"):
-        match = re.fullmatch(r"model_(\d+)_steps\.zip", model_zip.name)
-        if match is None:
-            continue
-        buffer = run_dir / "checkpoints" / f"model_replay_buffer_{match[1]}_steps.pkl"
-        if buffer.is_file():
-            found.append((int(match[1]), model_zip, buffer))
-    return sorted(found, reverse=True)
+# checkpoints(), the lock and the checkpoint callback live in sb3_prl.run_folder.
 
 
 def _load_checkpoint(run_dir: Path, config: TrainConfig, env: gym.Env) -> BaseAlgorithm:
-    """The newest checkpoint that loads whole: a kill during a save leaves a bad last one.
-    One's own run: loaded trusted (its replay buffer is a pickle anyway)."""
+    """The newest checkpoint that loads whole. Checkpoints are written atomically now, but
+    an older run's (a kill during SB3's own save) or a damaged disk can leave a bad last
+    one. One's own run: loaded trusted (its replay buffer is a pickle anyway)."""
     for step, model_zip, buffer in checkpoints(run_dir):
         try:
             model = load_model(model_zip, config.algo, env=env, trust=True)
@@ -473,10 +607,7 @@ def load_config(run_dir: str | Path) -> TrainConfig:
     path = Path(run_dir) / "config.yml"
     if not path.is_file():
         raise FileNotFoundError(f"{path} not found: is {run_dir} a run folder of sb3-prl train?")
-    try:
-        values = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML: {error}") from error
+    values = read_yaml(path)  # safe, with size and alias limits
     if not isinstance(values, dict):
         raise ConfigError(f"{path}: expected a mapping of TrainConfig fields")
     unknown = sorted(set(values) - {f.name for f in fields(TrainConfig)})
@@ -506,8 +637,25 @@ def train(
     fails before learning starts (a bad env id, a bad hyperparameter), nothing of it is
     left behind, and a forced-over run is put back. With ``resume``, the run continues
     from its newest checkpoint (model, replay buffer and step count), as after a crash;
-    games logged so far stay in the run's monitor CSVs.
+    the games its monitor CSVs logged after that checkpoint are cut (see
+    :func:`~sb3_prl.run_folder.cut_monitor_logs`), so no step is counted twice.
+
+    While it runs, ``runs/<name>.lock`` holds its PID: a second train of the same folder
+    is refused, ``force`` or not (:class:`~sb3_prl.run_folder.RunLockedError`). The
+    newest ``config.keep_checkpoints`` checkpoints are kept, each written atomically; one
+    that cannot be written (a full disk) stops the run with a
+    :class:`~sb3_prl.run_folder.CheckpointWriteError` and leaves the one before it whole.
     """
+    if config.keep_checkpoints < 1:
+        raise ConfigError(f"keep_checkpoints must be at least 1, got {config.keep_checkpoints}")
+    with run_lock(Path(config.runs_dir) / config.run_name()):
+        return _train_locked(config, progress_bar, verbose, resume, force)
+
+
+def _train_locked(
+    config: TrainConfig, progress_bar: bool, verbose: int, resume: bool, force: bool
+) -> TrainResult:
+    """:func:`train`, while its lock is held: from before config.yml to results.json."""
     run_dir = Path(config.runs_dir) / config.run_name()
     old: Path | None = None
     if not resume and _holds_run(run_dir):
@@ -529,11 +677,15 @@ def train(
         if note:
             print(note)
         run_dir.mkdir(parents=True, exist_ok=True)
-        # A resumed run logs its games to a monitor CSV of its own: the old ones stay whole.
+        # A resumed run logs its games to a monitor CSV of its own, named by the step it
+        # starts at: known once a checkpoint has loaded (the newest may be unreadable).
         start_step = found[0][0] if found else 0
-        env = make_env(config, monitor_file=str(run_dir / f"train-from-{start_step}"))
+        monitor_file = run_dir / f"train-from-{start_step}"
+        env = make_env(config, monitor_file=str(monitor_file))
         if resume:
             model = _load_checkpoint(run_dir, config, env)
+            start_step = model.num_timesteps
+            cut_monitor_logs(run_dir, start_step, skip=Path(f"{monitor_file}.monitor.csv"))
         else:
             config.policy = config.policy or default_policy(env.observation_space)
             model = build_model(
@@ -544,6 +696,8 @@ def train(
                 tensorboard_log=config.tensorboard_log,
             )
             (run_dir / "config.yml").write_text(yaml.safe_dump(asdict(config), sort_keys=False))
+        # The header names the env id: a factory's Monitor is made before gym.make's spec.
+        restart_monitor_log(env, run_dir / f"train-from-{start_step}", config.env_id)
     except BaseException:
         if created and run_dir.exists():
             shutil.rmtree(run_dir)
@@ -559,12 +713,7 @@ def train(
     callbacks: list[Any] = [metrics]
     if config.checkpoint_freq > 0:
         callbacks.append(
-            CheckpointCallback(
-                config.checkpoint_freq,
-                str(run_dir / "checkpoints"),
-                name_prefix="model",
-                save_replay_buffer=True,
-            )
+            RunCheckpoints(config.checkpoint_freq, run_dir, config.keep_checkpoints, env)
         )
     start = time.perf_counter()
     model.learn(

@@ -86,6 +86,7 @@ def write_video(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10.
                 writer.write(cv2.cvtColor(np.asarray(frame, dtype=np.uint8), cv2.COLOR_RGB2BGR))
         finally:
             writer.release()
+        os.chmod(partial, 0o644)  # mkstemp's 0600 would hide the video from others
         os.replace(partial, path)
     finally:
         partial.unlink(missing_ok=True)

@@ -30,6 +30,7 @@ grounded task per layout), :mod:`sb3_prl.domains` (bundled domains),
 from __future__ import annotations
 
 import copy
+import time
 import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -42,6 +43,7 @@ from gymnasium import spaces
 
 from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import GameEpisode, SubgoalOutcome
+from sb3_prl.common.finite import check_step
 from sb3_prl.common.imports import resolve_callable
 from sb3_prl.domains import resolve_pddl
 from sb3_prl.goals import (
@@ -171,6 +173,10 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         (desired-goal vectors) and ``info["hindsight_rewards"]`` (this step's reward under
         each), for a replay buffer that stores the attempt again as their success
         (:class:`sb3_prl.buffers.DictNStepReplayBuffer`). Off: info is as it always was.
+    :param check_finite: raise :class:`~sb3_prl.common.finite.NonFiniteError` on the first
+        NaN or infinity in the base env's observation or reward, naming its key, index and
+        step, before it reaches ``atoms()`` or a replay buffer. Off by default (it costs
+        an ``np.isfinite`` per step).
     """
 
     def __init__(
@@ -198,6 +204,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         max_game_steps: int | None = None,
         hindsight: bool = False,
         timeout_terminates: bool = False,
+        check_finite: bool = False,
     ) -> None:
         gym.utils.RecordConstructorArgs.__init__(
             self,
@@ -222,6 +229,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             max_game_steps=max_game_steps,
             hindsight=hindsight,
             timeout_terminates=timeout_terminates,
+            check_finite=check_finite,
         )
         gym.Wrapper.__init__(self, env)
         if reward_mode not in ("intrinsic", "extrinsic", "both"):
@@ -263,6 +271,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError("hindsight needs end_on_subgoal=True: an attempt must be an episode")
         self.hindsight = hindsight
         self.timeout_terminates = bool(timeout_terminates)
+        self.check_finite = bool(check_finite)
         self.end_on_subgoal = end_on_subgoal
         self.end_game_on_goal = end_game_on_goal
         self.on_unsolvable = on_unsolvable
@@ -351,6 +360,8 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         """Start a controller episode: continue the game unless it is over (or seeded)."""
         if self._game_over or seed is not None or (options or {}).get("reset_game", False):
             self._obs, info = self.env.reset(seed=seed, options=options)
+            if self.check_finite:
+                check_step(self._obs, None, step=0)
             if self.problem_fn is not None:
                 self.task, self.tracker = self.layouts.load(self.problem_fn(self.env))
             self._info = dict(info)
@@ -368,6 +379,8 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def step(self, action: Any) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
         obs, extrinsic, terminated, truncated, base_info = self.env.step(action)
+        if self.check_finite:
+            check_step(obs, extrinsic, step=self._game_length + 1)
         self._obs, self._info = obs, dict(base_info)
         self._game_return += float(extrinsic)
         self._game_length += 1
@@ -409,16 +422,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self.hindsight and deviated:
             self._report_hindsight(info, achieved_goal, float(extrinsic))
         if game_over:
-            self._game_over = True
-            game: GameEpisode = {
-                "r": self._game_return,
-                "l": self._game_length,
-                "is_success": goal_holds,
-                "truncated": bool(truncated and not terminated),
-                "plan_length": self._game_plan_length,
-                "replans": self.tracker.replans - self._game_replans_start,
-            }
-            info[keys.GAME_EPISODE] = game
+            self._finish_game(info, goal_holds, bool(truncated and not terminated))
         if self.end_on_subgoal:
             episode_terminated = (
                 terminated
@@ -441,6 +445,37 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             keys.DESIRED_GOAL: desired_goal,
         }
         return observation, reward, episode_terminated, episode_truncated, info
+
+    def end_game(self, info: dict[str, Any]) -> GameEpisode:
+        """End the game in progress now, as a truncated one, reported in ``info``.
+
+        For a training protocol that abandons a game the base env has not ended (a
+        curriculum's restart): call it with the info of the step just taken, so that the
+        game's steps are reported once, on that step, and not silently dropped by the next
+        real reset. ``info`` gets the ``game_episode``, and, with SB3's ``Monitor`` on the
+        base env, Monitor's row and its ``episode`` (which SB3 logs), as a game the base
+        env ended itself would have. The next :meth:`reset` resets the base env.
+
+        :raises RuntimeError: when no game is in progress.
+        """
+        if self._game_over:
+            raise RuntimeError("end_game() needs a game in progress")
+        _close_monitor_episode(self.env, info)
+        return self._finish_game(info, self.task.goal_reached(self._state), truncated=True)
+
+    def _finish_game(self, info: dict[str, Any], is_success: bool, truncated: bool) -> GameEpisode:
+        """Mark the game over and put its :class:`GameEpisode` into the info of its last step."""
+        self._game_over = True
+        game: GameEpisode = {
+            "r": self._game_return,
+            "l": self._game_length,
+            "is_success": is_success,
+            "truncated": truncated,
+            "plan_length": self._game_plan_length,
+            "replans": self.tracker.replans - self._game_replans_start,
+        }
+        info[keys.GAME_EPISODE] = game
+        return game
 
     def set_subgoal(self, subgoal: str | GroundAction | Subgoal) -> dict[str, Any]:
         """Replace the planner's subgoal for the controller episode that just began.
@@ -648,6 +683,37 @@ def _outcome(
     if timeout:
         return SubgoalOutcome.TIMEOUT
     return SubgoalOutcome.GAME_OVER if game_over else None
+
+
+def _close_monitor_episode(env: gym.Env, info: dict[str, Any]) -> None:
+    """Write the row of SB3's ``Monitor`` in ``env``'s chain for a game ended above it.
+
+    Monitor writes a row only when the base env says the game is over, and the real reset
+    that follows an abandoned game would drop its steps from the CSV. Monitor has no call
+    to end an episode, so this does what its ``step()`` does at a game's end: the row, the
+    per-episode lists, ``needs_reset``, and ``info["episode"]`` for SB3's logger.
+    """
+    from stable_baselines3.common.monitor import Monitor
+
+    layer: gym.Env = env
+    while not isinstance(layer, Monitor):
+        if not isinstance(layer, gym.Wrapper):
+            return
+        layer = layer.env
+    if layer.needs_reset or not layer.rewards:
+        return
+    episode_return, length = sum(layer.rewards), len(layer.rewards)
+    elapsed = time.time() - layer.t_start
+    episode: dict[str, Any] = {"r": round(episode_return, 6), "l": length, "t": round(elapsed, 6)}
+    episode.update({key: info[key] for key in layer.info_keywords})
+    episode.update(layer.current_reset_info)
+    layer.episode_returns.append(episode_return)
+    layer.episode_lengths.append(length)
+    layer.episode_times.append(elapsed)
+    if layer.results_writer is not None:
+        layer.results_writer.write_row(episode)
+    layer.needs_reset = True
+    info["episode"] = episode
 
 
 def find_prl_wrapper(env: gym.Env) -> PlannerGuidedWrapper | None:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import ast
 import importlib
 import sys
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,7 +34,7 @@ from sb3_prl.callbacks import SubgoalMetricsCallback
 from sb3_prl.common import contract as keys
 from sb3_prl.common.errors import ConfigError
 from sb3_prl.dqn import PRLDQN
-from sb3_prl.safe_load import ImportPolicy
+from sb3_prl.safe_load import ImportPolicy, confine_env_kwargs
 from sb3_prl.wrapper import find_prl_wrapper
 
 # Keys of an rl-zoo entry that are not the algorithm's constructor arguments.
@@ -66,8 +67,28 @@ def zoo_configs_root() -> Path:
 
 
 # ----------------------------------------------------------------------------- YAML
+# A config is a few kilobytes; these limits stop a hostile one (a 1.5 KB "billion
+# laughs" of nested aliases expands to gigabytes once walked) with one line.
+MAX_YAML_BYTES = 1_000_000
+MAX_YAML_ALIASES = 32  # the shipped zoo_configs use 3; a bomb needs hundreds
+
+
 class _ZooLoader(yaml.SafeLoader):
-    """SafeLoader plus the two Python tags rl-zoo writes: OrderedDict and tuple."""
+    """SafeLoader plus the two Python tags rl-zoo writes (OrderedDict and tuple), and a
+    limit on aliases."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self.aliases = 0
+
+    def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node | None:
+        if self.check_event(yaml.AliasEvent):
+            self.aliases += 1
+            if self.aliases > MAX_YAML_ALIASES:
+                raise yaml.YAMLError(
+                    f"more than {MAX_YAML_ALIASES} aliases (*name): refused, as an alias bomb"
+                )
+        return super().compose_node(parent, index)
 
 
 def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
@@ -92,19 +113,38 @@ def read_yaml(path: str | Path) -> Any:
     """A YAML file of rl-zoo's or sb3-prl's, safely: any other Python tag is an error
     naming the file (rl-zoo itself reads these with ``UnsafeLoader``)."""
     path = Path(path)
+    size = path.stat().st_size
+    if size > MAX_YAML_BYTES:
+        raise ConfigError(f"{path}: {size:,} bytes, over the {MAX_YAML_BYTES:,} a config may hold")
     try:
         return yaml.load(path.read_text(encoding="utf-8"), Loader=_ZooLoader)
     except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not YAML that can be read safely: {error}") from error
+        detail = str(error).replace("\n", " ")
+        raise ConfigError(f"{path}: not YAML that can be read safely: {detail}") from error
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{path}: not a UTF-8 text file: {error}") from error
 
 
-def zoo_entry(env_id: str, algo: str = "dqn") -> tuple[dict[str, Any] | None, Path]:
-    """The env's entry in ``zoo_configs/<algo>.yml`` (None if it has none) and that file."""
-    path = zoo_configs_root() / f"{CONFIG_FILE_OF.get(algo, algo)}.yml"
+def zoo_entry(
+    env_id: str, algo: str = "dqn", conf: str | Path | None = None
+) -> tuple[dict[str, Any] | None, Path]:
+    """The env's entry in ``conf`` (a YAML of rl-zoo's format; default the shipped
+    ``zoo_configs/<algo>.yml``), None if it has none, and that file."""
+    path = (
+        Path(conf)
+        if conf is not None
+        else zoo_configs_root() / f"{CONFIG_FILE_OF.get(algo, algo)}.yml"
+    )
     if not path.is_file():
+        if conf is not None:
+            raise FileNotFoundError(f"{path} not found (--conf)")
         return None, path
     entries = read_yaml(path) or {}
+    if not isinstance(entries, Mapping):
+        raise ConfigError(f"{path}: expected a mapping of env ids to hyperparameters")
     entry = entries.get(env_id)
+    if entry is not None and not isinstance(entry, Mapping):
+        raise ConfigError(f"{path}: the entry of {env_id} is not a mapping of hyperparameters")
     return (dict(entry) if entry is not None else None), path
 
 
@@ -217,6 +257,14 @@ def apply_env_wrappers(
 
     for name, kwargs in wrapper_specs(spec):
         wrapper = policy.import_object(name, "env_wrapper")
+        if not policy.trust:
+            kwargs, dropped = confine_env_kwargs(kwargs, policy.source or "config")
+            if dropped:
+                warnings.warn(
+                    f"{policy.source}: env_wrapper {name} kwargs {dropped} name files and "
+                    "are ignored in a model from elsewhere",
+                    stacklevel=2,
+                )
         policy.check_strings(kwargs, f"env_wrapper {name}")
         if (
             pddl is not None
@@ -475,11 +523,53 @@ def register_algos() -> None:
     converters.setdefault("prl_dqn", convert_prl_dqn_params)
 
 
+def _option(args: Sequence[str], *names: str) -> str | None:
+    """The value of the last of ``names`` in an argv (``--x v`` or ``--x=v``)."""
+    found = None
+    for i, arg in enumerate(args):
+        for name in names:
+            if arg == name and i + 1 < len(args):
+                found = args[i + 1]
+            elif arg.startswith(name + "="):
+                found = arg.split("=", 1)[1]
+    return found
+
+
+def check_zoo_conf(args: Sequence[str]) -> None:
+    """Refuse a ``-conf`` YAML whose entry for ``--env`` has a key the algorithm does not
+    take, before rl-zoo makes its log folder (rl-zoo fails only inside the constructor,
+    with a traceback, and leaves ``logs/<algo>/<env>_N`` behind)."""
+    from rl_zoo3 import ALGOS as ZOO_ALGOS
+
+    from sb3_prl.common.kwargs import accepted_keywords, unknown_keywords_message
+
+    conf = _option(args, "-conf", "--conf-file")
+    env_id = _option(args, "--env")
+    algo = _option(args, "--algo") or "ppo"
+    if conf is None or env_id is None or not conf.endswith((".yml", ".yaml")):
+        return
+    path = Path(conf)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} not found (-conf)")
+    entries = read_yaml(path)
+    if not isinstance(entries, Mapping):
+        raise ConfigError(f"{path}: expected a mapping of env ids to hyperparameters")
+    entry = entries.get(env_id)
+    if not isinstance(entry, Mapping) or algo not in ZOO_ALGOS:
+        return  # rl-zoo says so itself
+    _, kwargs = split_entry(entry)
+    message = unknown_keywords_message(kwargs, accepted_keywords(ZOO_ALGOS[algo]), algo)
+    if message:
+        raise ConfigError(f"{path}: {env_id}: {message}")
+
+
 def run_zoo(command: str, args: Sequence[str]) -> int:
     """Run ``rl_zoo3.train`` or ``rl_zoo3.enjoy`` with ``args``, sb3_prl's envs imported,
     its algorithms registered and one torch thread unless ``--num-threads`` says otherwise
     (PRL's networks are small: on few cores, more threads only contend)."""
     register_algos()
+    if command == "train":
+        check_zoo_conf(args)  # a misspelt key: one line, and no run folder made
     argv = [f"rl_zoo3.{command}", *args]
     if "--gym-packages" not in args:
         argv += ["--gym-packages", "sb3_prl"]

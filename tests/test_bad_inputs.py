@@ -5,18 +5,24 @@ from __future__ import annotations
 
 import sys
 import textwrap
+import time
 from pathlib import Path
+from typing import Any
 
+import gymnasium as gym
+import numpy as np
 import pytest
 from pyperplan import grounding
 
 import sb3_prl.cli
 from sb3_prl.cli import main
 from sb3_prl.common.errors import ConfigError
+from sb3_prl.common.finite import NonFiniteError
 from sb3_prl.common.imports import resolve_callable
 from sb3_prl.domains import domain_files, resolve_pddl
 from sb3_prl.envs.keydoor import KeyDoorEnv, keydoor_atoms
 from sb3_prl.planning import (
+    AtomsError,
     FastDownwardPlanner,
     GroundedTask,
     PDDLError,
@@ -94,6 +100,156 @@ def test_fast_downward_returning_an_unknown_action_is_a_crash_naming_it(tmp_path
     task = GroundedTask(DOMAIN, PROBLEM)
     with pytest.raises(PlannerCrashedError, match=r"action \(fly c1-1 c9-9\), unknown to the"):
         planner.solve(task, task.default_state)
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+NO_GOAL = PROBLEM.read_text().replace("\n  (:goal (door-open)))", ")")
+
+
+@pytest.mark.parametrize(
+    ("text", "cause"),
+    [
+        ("", "empty file"),
+        ("; a problem to come\n\n", "empty file (only comments)"),
+        (NO_GOAL, "no (:goal ...) section"),
+        ("(define (problem p) (:domain keydoor) (:goal (door-open)))", "no (:init ...) section"),
+        ("(define (problem p) (:domain keydoor) (:init) (:goal))", "the (:goal) section is empty"),
+    ],
+    ids=["empty", "comments", "no-goal", "no-init", "empty-goal"],
+)
+def test_a_problem_missing_a_part_names_the_file_and_the_part(
+    tmp_path: Path, text: str, cause: str
+) -> None:
+    problem = _write(tmp_path / "problem.pddl", text)
+    with pytest.raises(PDDLError) as error:
+        GroundedTask(DOMAIN, problem)
+    assert str(error.value) == f"{problem}: {cause}"
+
+
+def test_a_huge_problem_is_refused_at_once_without_being_read_whole(tmp_path: Path) -> None:
+    # Scaled down from a measured 50 MB of objects that pyperplan ground for minutes.
+    objects = " ".join(f"o{i}" for i in range(150_000))
+    text = PROBLEM.read_text().replace("(:objects", f"(:objects {objects}")
+    problem = _write(tmp_path / "problem.pddl", text)
+    began = time.perf_counter()
+    with pytest.raises(PDDLError) as error:
+        GroundedTask(DOMAIN, problem)
+    assert time.perf_counter() - began < 5
+    assert str(error.value) == (
+        f"{problem}: larger than the limit of 1,000,000 bytes for a PDDL file "
+        "(sb3_prl.planning.task.MAX_PDDL_BYTES)"
+    )
+
+
+def test_deeply_nested_parentheses_are_one_line_not_a_recursion_error(tmp_path: Path) -> None:
+    problem = _write(tmp_path / "problem.pddl", "(" * 100_000 + ")" * 100_000)
+    with pytest.raises(PDDLError) as error:
+        GroundedTask(DOMAIN, problem)
+    assert str(error.value) == (
+        f"{problem}:1: parentheses nest deeper than the limit of 64 levels "
+        "(sb3_prl.planning.task.MAX_PDDL_DEPTH)"
+    )
+
+
+def test_a_file_that_is_no_pddl_is_named_but_never_quoted(tmp_path: Path) -> None:
+    secret = "root:x:0:0:s3cr3t:/root:/bin/bash"
+    passwd = _write(tmp_path / "passwd", f"{secret}\ndaemon:x:1:1::/usr/sbin:/bin/false\n")
+    with pytest.raises(PDDLError) as error:
+        GroundedTask(passwd, PROBLEM)
+    assert str(error.value) == f"{passwd}: not a PDDL file: it does not begin with '('"
+    # Past the end of (define ...), or deep inside it, the text is not quoted either.
+    after_end = _write(tmp_path / "after.pddl", DOMAIN.read_text() + secret)
+    with pytest.raises(PDDLError, match=r"after.pddl:\d+: unexpected token after the end") as e:
+        GroundedTask(after_end, PROBLEM)
+    assert "s3cr3t" not in str(e.value)
+    inside = DOMAIN.read_text().replace("(:types cell)", "(:types ((s3cr3t-0-0)))")
+    with pytest.raises(PDDLError) as e:
+        GroundedTask(_write(tmp_path / "inside.pddl", inside), PROBLEM)
+    assert "s3cr3t" not in str(e.value) and len(str(e.value)) < 300
+    binary = tmp_path / "model.zip"
+    binary.write_bytes(b"PK\x03\x04\xff\xfe" + bytes(range(256)))
+    with pytest.raises(PDDLError, match=r"model.zip: not UTF-8 text \(byte 4\): not a PDDL"):
+        GroundedTask(binary, PROBLEM)
+
+
+# ---------------------------------------------------------------- atoms()
+def _atoms_returning(value: Any) -> Any:
+    return lambda env, obs, info: value
+
+
+@pytest.mark.parametrize(
+    ("returned", "described"),
+    [
+        (None, "NoneType: None"),  # a forgotten return
+        (3, "int: 3"),
+        ("(at c1-5)", "str: '(at c1-5)' (one fact? return it in a list)"),
+        ([("at", "c1-5")], "a list holding tuple: ('at', 'c1-5')"),
+        ("(at c1-5) " * 1000, "str: '(at c1-5) (at c1-...t c1-5) (at c1-5) ' (one fact? "),
+    ],
+    ids=["None", "number", "one-string", "tuples", "a-long-string-shortened"],
+)
+def test_atoms_returning_no_fact_strings_names_atoms_and_what_it_returned(
+    returned: Any, described: str
+) -> None:
+    env = PlannerGuidedWrapper(KeyDoorEnv(), DOMAIN, PROBLEM, _atoms_returning(returned))
+    with pytest.raises(AtomsError) as error:
+        env.reset(seed=0)
+    assert str(error.value).startswith(
+        "atoms() must return an iterable of fact strings like '(at key room1)', got " + described
+    )
+
+
+# ---------------------------------------------------------------- NaN and infinity
+class _Sensors(gym.Wrapper):
+    """KeyDoor with a Dict observation whose sensor reads NaN at step 3 (or a reward inf)."""
+
+    def __init__(self, bad: str) -> None:
+        super().__init__(KeyDoorEnv())
+        self.bad, self.steps = bad, 0
+        self.observation_space = gym.spaces.Dict(
+            {"grid": self.env.observation_space, "sensor": gym.spaces.Box(-1, 1, (4,))}
+        )
+
+    def reset(self, **kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self.steps = 0
+        return {"grid": obs, "sensor": np.zeros(4, dtype=np.float32)}, info
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.steps += 1
+        sensor = np.zeros(4, dtype=np.float32)
+        if self.steps == 3 and self.bad == "observation":
+            sensor[2] = np.nan
+        if self.steps == 3 and self.bad == "reward":
+            reward = float("inf")
+        return {"grid": obs, "sensor": sensor}, reward, terminated, truncated, info
+
+
+@pytest.mark.parametrize(
+    ("bad", "message"),
+    [
+        ("observation", "the base env returned nan in observation['sensor'][2] at step 3 of"),
+        ("reward", "the base env returned inf in reward at step 3 of the game"),
+    ],
+)
+def test_check_finite_names_the_first_nan_by_key_index_and_step(bad: str, message: str) -> None:
+    env = PlannerGuidedWrapper(_Sensors(bad), DOMAIN, PROBLEM, keydoor_atoms, check_finite=True)
+    env.reset(seed=0)
+    env.step(0)
+    env.step(0)
+    with pytest.raises(NonFiniteError, match=rf"^{message}".replace("[", r"\[")):
+        env.step(0)
+    # Off by default, as stock SB3 sees the env: the NaN passes, as before.
+    env = PlannerGuidedWrapper(_Sensors(bad), DOMAIN, PROBLEM, keydoor_atoms)
+    env.reset(seed=0)
+    for _ in range(3):
+        obs, reward, *_ = env.step(0)
+    assert not (np.isfinite(obs["observation"]["sensor"]).all() and np.isfinite(reward))
 
 
 # ---------------------------------------------------------------- "module:name"

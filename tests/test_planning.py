@@ -24,7 +24,9 @@ from sb3_prl.planning import (
     UnknownFactError,
     find_fast_downward,
     normalize_fact,
+    parse_problem,
 )
+from sb3_prl.planning import task as task_module
 
 TOY_DOMAIN = """\
 (define (domain line)
@@ -152,6 +154,31 @@ def test_missing_file_is_named(tmp_path: Path) -> None:
     (tmp_path / "domain.pddl").write_text(TOY_DOMAIN)
     with pytest.raises(PDDLError, match=r"nowhere.pddl: problem file not found"):
         GroundedTask(tmp_path / "domain.pddl", tmp_path / "nowhere.pddl")
+
+
+@pytest.mark.parametrize("name", bundled_domains())
+def test_the_bundled_domains_sit_far_inside_the_size_and_depth_limits(name: str) -> None:
+    # They nest 5 deep and are a few kB: the limits (64 levels, 1 MB) leave room to grow.
+    parse_problem(*domain_files(name), max_bytes=10_000, max_depth=5)
+    with pytest.raises(PDDLError, match=r"nest deeper than the limit of 4 levels"):
+        parse_problem(*domain_files(name), max_depth=4)
+
+
+def test_the_limits_can_be_raised_or_lowered(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    domain = tmp_path / "domain.pddl"
+    domain.write_text(TOY_DOMAIN)
+    small = len(TOY_DOMAIN) - 1
+    with pytest.raises(PDDLError, match=rf"domain.pddl: larger than the limit of {small:,} bytes"):
+        GroundedTask(domain, "problem.pddl", problem_text=TOY_PROBLEM, max_bytes=small)
+    monkeypatch.setattr(task_module, "MAX_PDDL_BYTES", small)  # for every task, the wrapper's
+    with pytest.raises(PDDLError, match="larger than the limit"):
+        GroundedTask(domain, "problem.pddl", problem_text=TOY_PROBLEM)
+    # A problem made in memory (a layout's) is held to the same limits as a file.
+    deep = TOY_PROBLEM.replace("(lit d)", "(and (and (lit d)))")
+    with pytest.raises(PDDLError, match=r"layout.pddl:6: parentheses nest deeper than .* 5 lev"):
+        GroundedTask(domain, "layout.pddl", problem_text=deep, max_bytes=10_000, max_depth=5)
 
 
 def test_a_replan_swaps_the_initial_state_without_regrounding(toy: GroundedTask) -> None:

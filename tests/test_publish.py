@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import base64
 import json
 import pickle
 import sys
-import zipfile
 from pathlib import Path
 
 import cloudpickle
 import cv2
 import pytest
 import yaml
+from tampering import MARKER, RunsCode, tamper
 
 from sb3_prl.cli import main
 from sb3_prl.evaluation import evaluate_games
@@ -52,6 +51,11 @@ def test_publish_builds_the_hub_folder_offline(run_dir: Path, tmp_path: Path) ->
     video = cv2.VideoCapture(str(folder / "replay.mp4"))
     assert video.isOpened() and video.get(cv2.CAP_PROP_FRAME_COUNT) > 0
     assert not list(tmp_path.glob(".publish-*"))  # no staging folder left behind
+    # A repository is for others to read: no file or folder is private to its maker.
+    assert folder.stat().st_mode & 0o777 == 0o755
+    assert {p.name: p.stat().st_mode & 0o777 for p in folder.iterdir()} == dict.fromkeys(
+        names, 0o644
+    )
 
 
 def test_a_published_folder_loads_with_its_pddl_and_reproduces_its_evaluation(
@@ -116,30 +120,6 @@ def test_publish_a_bare_zip_with_its_env_evaluates_it_and_says_so(
 
 
 # ------------------------------------------------- loading what someone else published
-MARKER = "pwned.txt"
-
-
-class _RunsCode:
-    """Unpickling this creates a file: what a tampered zip entry could do instead."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-
-    def __reduce__(self):  # type: ignore[no-untyped-def]
-        return (Path.touch, (self.path,))
-
-
-def _tamper(zip_path: Path, out: Path, entry: str, payload: object) -> None:
-    with zipfile.ZipFile(zip_path) as source, zipfile.ZipFile(out, "w") as target:
-        for item in source.infolist():
-            data = source.read(item.filename)
-            if item.filename == "data":
-                values = json.loads(data)
-                values[entry][":serialized:"] = base64.b64encode(pickle.dumps(payload)).decode()
-                data = json.dumps(values).encode()
-            target.writestr(item, data)
-
-
 @pytest.fixture
 def published(run_dir: Path, tmp_path: Path) -> Path:
     return build_model_repo(run_dir, "sb3-prl/keydoor-dqn", tmp_path / "repo", video=False)
@@ -149,10 +129,10 @@ def test_a_zip_entry_that_would_run_code_is_refused_named_and_never_run(
     published: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     marker = tmp_path / MARKER
-    pickle.loads(pickle.dumps(_RunsCode(marker)))  # the payload works: it makes the file
+    pickle.loads(pickle.dumps(RunsCode(marker)))  # the payload works: it makes the file
     assert marker.exists()
     marker.unlink()
-    _tamper(published / "model.zip", published / "evil.zip", "policy_class", _RunsCode(marker))
+    tamper(published / "model.zip", published / "evil.zip", "policy_class", RunsCode(marker))
     (published / "evil.zip").replace(published / "model.zip")
     with pytest.raises(UntrustedModelError, match=r"model.zip: entry 'policy_class' refers to "):
         load_published(published)

@@ -10,3 +10,8 @@ from __future__ import annotations
 
 class ConfigError(ValueError):
     """A config, hyperparameter, env kwarg, command-line value or file that cannot be used."""
+
+
+class CheckpointWriteError(OSError):
+    """A training checkpoint that cannot be written, mostly for a full disk: the run stops,
+    and the checkpoint before it is left whole to resume from."""

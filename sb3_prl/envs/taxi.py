@@ -27,6 +27,7 @@ Taxi-v3's.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any, cast
 
 import gymnasium as gym
@@ -144,16 +145,17 @@ def make_taxi_prl_env(
     monitor_file: str | None = None,
     render_mode: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
+    domain: str | Path = "taxi",
+    problem: str | Path = "taxi",
     **wrapper_kwargs: Any,
 ) -> gym.Env:
     """``PlannerGuidedWrapper(Monitor(TaxiOneHot(Taxi)))``, the destination as the layout.
 
     :param env_kwargs: arguments of ``gym.make(env_id)`` (``is_rainy`` and the like).
+    :param domain: the PDDL domain, the bundled one by default (a published folder
+        brings its own); likewise ``problem``.
     :param wrapper_kwargs: PlannerGuidedWrapper's.
     """
-    from sb3_prl.domains import domain_files
-
-    domain, problem = domain_files("taxi")
     base = make_taxi_base_env(env_id, monitor_file, render_mode, **(env_kwargs or {}))
     return PlannerGuidedWrapper(
         base, domain, problem, taxi_atoms, problem_fn=taxi_problem_text, **wrapper_kwargs

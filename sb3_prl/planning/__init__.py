@@ -2,6 +2,7 @@
 
 from sb3_prl.planning.base import Planner
 from sb3_prl.planning.errors import (
+    AtomsError,
     PDDLError,
     PlannerCrashedError,
     PlannerNotFoundError,
@@ -17,6 +18,7 @@ from sb3_prl.planning.task import GroundedTask, normalize_fact, parse_problem
 from sb3_prl.planning.tracker import PlanStatus, PlanTracker
 
 __all__ = [
+    "AtomsError",
     "FastDownwardPlanner",
     "GroundAction",
     "GroundedTask",

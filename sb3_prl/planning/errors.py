@@ -33,6 +33,14 @@ class UnknownFactError(PlanningError, ValueError):
     """An atom that the grounded task does not know: a typo, or an object not in the problem."""
 
 
+class AtomsError(PlanningError, TypeError):
+    """A user's ``atoms()`` returned something other than an iterable of fact strings.
+
+    None (a missing ``return``), a number, or one bare string, which iterates as its
+    characters and would be reported as a nonsense fact ``'('``.
+    """
+
+
 class PlannerNotFoundError(PlanningError, FileNotFoundError):
     """The requested planner binary is not installed."""
 

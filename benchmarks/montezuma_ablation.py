@@ -1,0 +1,122 @@
+"""Montezuma ablation: the best configuration, one lever removed per row, from run CSVs.
+
+Each row reads the greedy evaluation curves (``<run>_eval.csv``, 10 greedy games from
+real resets every 25k steps) that benchmarks/montezuma.py writes as it trains, so a run
+still going, or cut short, counts up to where it got. Per row: greedy door rate at 250k
+and 500k steps (per seed), steps to the first evaluation at >= 90%, and the weakest skill
+(greedy success per attempt in the final 100 games) where the run has finished.
+
+    python benchmarks/montezuma_ablation.py      # prints the table, writes the JSON
+
+Writes benchmarks/results/montezuma_ablation.json. A row lists only the seeds run so
+far; "-" is a point the run has not reached.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+RESULTS = Path(__file__).resolve().parent / "results"
+BEST = "--timeout-terminates --n-steps 3 --gamma 0.95"
+ROWS = [
+    # (row, run name without the seed, the command of one seed)
+    (
+        "best (curriculum, eps per subgoal, terminal timeouts, 3-step, gamma 0.95, ledges)",
+        "prl-eps+tt+nstep3+ledges+g95_curriculum",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols curriculum {BEST} "
+        "--variant tt+nstep3+ledges+g95 --steps 1000000 --seeds S",
+    ),
+    (
+        "- curriculum (standard protocol, no restores)",
+        "prl-eps+tt+nstep3+ledges+g95_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
+        "--variant tt+nstep3+ledges+g95 --steps 1000000 --seeds S",
+    ),
+    (
+        "- gamma 0.95 (gamma 0.99)",
+        "prl-eps+tt+nstep3+ledges_curriculum",
+        "python benchmarks/montezuma.py --methods prl-eps --protocols curriculum "
+        "--timeout-terminates --n-steps 3 --variant tt+nstep3+ledges --seeds S",
+    ),
+]
+NOT_RUN = [
+    "- eps per subgoal (DQN's global schedule)",
+    "- terminal timeouts",
+    "- n-step returns",
+    "- ledges (the old place graph)",
+]
+
+
+def _curve(path: Path) -> list[tuple[int, float]]:
+    with path.open() as handle:
+        return [(int(r["step"]), float(r["door_rate"])) for r in csv.DictReader(handle)]
+
+
+def _at(curve: list[tuple[int, float]], step: int) -> float | None:
+    return next((rate for s, rate in curve if s == step), None)
+
+
+def seed_record(out: Path, name: str, seed: int) -> dict[str, Any] | None:
+    path = out / f"{name}_s{seed}_eval.csv"
+    if not path.is_file():
+        return None
+    curve = _curve(path)
+    first_90 = next((s for s, rate in curve if rate >= 0.9), None)
+    record: dict[str, Any] = {
+        "seed": seed,
+        "steps_reached": curve[-1][0] if curve else 0,
+        "door_rate_250k": _at(curve, 250_000),
+        "door_rate_500k": _at(curve, 500_000),
+        "first_eval_at_90": first_90,
+        "weakest_skill": None,
+    }
+    final = out / f"{name}_s{seed}.json"
+    if final.is_file():
+        success = json.loads(final.read_text()).get("eval_subgoal_success") or {}
+        if success:
+            skill = min(success, key=success.get)
+            record["weakest_skill"] = {"subgoal": skill, "greedy_success": success[skill]}
+            record["final_door_rate_100_games"] = json.loads(final.read_text())["eval_success"]
+    return record
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out-dir", default=str(RESULTS / "montezuma"), help="run CSVs")
+    parser.add_argument("--seeds", default="0,1,2", help="seeds to look for")
+    args = parser.parse_args()
+    out = Path(args.out_dir)
+    seeds = [int(s) for s in args.seeds.split(",")]
+    table = []
+    for row, name, command in ROWS:
+        found = [r for r in (seed_record(out, name, s) for s in seeds) if r is not None]
+        table.append({"row": row, "run": name, "command": command, "seeds": found})
+
+    def pct(value: float | None) -> str:
+        return "-" if value is None else f"{value:.0%}"
+
+    print(f"{'row':<60} {'seed':>4} {'reached':>8} {'250k':>5} {'500k':>5} {'>=90% at':>9}")
+    for entry in table:
+        for r in entry["seeds"]:
+            first = r["first_eval_at_90"]
+            print(
+                f"{entry['row'][:60]:<60} {r['seed']:>4} {r['steps_reached']:>8} "
+                f"{pct(r['door_rate_250k']):>5} {pct(r['door_rate_500k']):>5} "
+                f"{'-' if first is None else first:>9}"
+            )
+    record = {
+        "note": "greedy door rate of 10 games from real resets every 25k steps, sticky "
+        "actions on; rows not yet run are listed under not_run",
+        "rows": table,
+        "not_run": NOT_RUN,
+    }
+    (RESULTS / "montezuma_ablation.json").write_text(json.dumps(record, indent=2) + "\n")
+    print(f"wrote {RESULTS / 'montezuma_ablation.json'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,33 @@
+"""What a tampered model folder could hold: the payloads the loading tests plant."""
+
+from __future__ import annotations
+
+import base64
+import json
+import pickle
+import zipfile
+from pathlib import Path
+
+MARKER = "pwned.txt"  # a payload that ran leaves this file behind
+
+
+class RunsCode:
+    """Unpickling this creates a file: what a tampered zip entry could do instead."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self):  # type: ignore[no-untyped-def]
+        return (Path.touch, (self.path,))
+
+
+def tamper(zip_path: Path, out: Path, entry: str, payload: object) -> None:
+    """Copy an SB3 zip to ``out`` with one pickled entry of ``data`` replaced."""
+    with zipfile.ZipFile(zip_path) as source, zipfile.ZipFile(out, "w") as target:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            if item.filename == "data":
+                values = json.loads(data)
+                values[entry][":serialized:"] = base64.b64encode(pickle.dumps(payload)).decode()
+                data = json.dumps(values).encode()
+            target.writestr(item, data)

@@ -1,0 +1,86 @@
+"""A misspelt name on the command line: one line that names it and what was meant.
+
+Each refusal names only the key at fault, with the closest valid names, and leaves no
+run folder behind. ``sb3-prl train --conf`` reads a YAML of rl-zoo's format.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from sb3_prl.cli import main
+
+
+def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    return err
+
+
+def test_a_misspelt_hyperparameter_is_named_with_the_closest_valid_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["train", "--runs-dir", str(tmp_path), "--steps", "200", "--no-progress"]
+    assert main([*args, "--hyperparams", '{"learning_rat": 0.001}']) == 2
+    err = _one_line_error(capsys)
+    assert "takes no 'learning_rat' (did you mean 'learning_rate'" in err
+    assert "batch_size" not in err  # the valid keys given are not listed
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_misspelt_env_kwarg_is_named_alone(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["train", "--runs-dir", str(tmp_path), "--steps", "200", "--no-progress"]
+    assert main([*args, "--env-kwargs", '{"max_subgoal_step": 5, "size": 7}']) == 2
+    err = _one_line_error(capsys)
+    assert "'max_subgoal_step'" in err and "'max_subgoal_steps'" in err
+    assert "'size'" not in err.split("did you mean")[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_zoo_yaml_with_a_misspelt_key_names_the_file_and_the_key(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    conf = tmp_path / "my.yml"
+    conf.write_text(
+        yaml.safe_dump({"sb3_prl/KeyDoor-v0": {"n_timesteps": 200, "learning_rat": 0.001}})
+    )
+    args = ["zoo", "train", "--algo", "dqn", "--env", "sb3_prl/KeyDoor-v0", "-conf", str(conf)]
+    assert main(args) == 2
+    err = _one_line_error(capsys)
+    assert f"{conf}: sb3_prl/KeyDoor-v0: dqn takes no 'learning_rat'" in err
+    assert "'learning_rate'" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["my.yml"]  # no logs/ folder
+
+
+def test_train_reads_a_yaml_of_rl_zoos_format(tmp_path: Path) -> None:
+    conf = tmp_path / "mine.yml"
+    conf.write_text(
+        "sb3_prl/KeyDoor-PRL-v0:\n"
+        "  policy: MultiInputPolicy\n"
+        "  n_timesteps: 300\n"
+        "  learning_starts: 100\n"
+        "  gamma: 0.8\n"
+    )
+    runs = tmp_path / "runs"
+    args = ["train", "--runs-dir", str(runs), "--name", "mine", "--eval-games", "1"]
+    assert main([*args, "--conf", str(conf), "--no-progress", "--checkpoint-freq", "0"]) == 0
+    saved = yaml.safe_load((runs / "mine" / "config.yml").read_text())
+    assert saved["total_timesteps"] == 300
+    assert saved["hyperparams"] == {"learning_starts": 100, "gamma": 0.8}
+    assert saved["env_kwargs"] == {"check_finite": True}  # on in sb3-prl train
+
+
+def test_a_conf_without_an_entry_for_the_env_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    conf = tmp_path / "other.yml"
+    conf.write_text("sb3_prl/Taxi-PRL-v0:\n  gamma: 0.9\n")
+    assert main(["train", "--runs-dir", str(tmp_path / "runs"), "--conf", str(conf)]) == 2
+    assert f"{conf}: no entry for sb3_prl/KeyDoor-PRL-v0" in _one_line_error(capsys)
+    assert not (tmp_path / "runs").exists()

@@ -1,0 +1,83 @@
+"""benchmarks/montezuma.py's record of a run: machine-free settings, written before anything
+after the final evaluation can fail."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+from types import ModuleType, SimpleNamespace
+from typing import Any
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def montezuma() -> ModuleType:
+    """The benchmark is a script, not a package module: load it by path, once."""
+    if "montezuma_benchmark" not in sys.modules:
+        path = ROOT / "benchmarks" / "montezuma.py"
+        spec = importlib.util.spec_from_file_location("montezuma_benchmark", path)
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules["montezuma_benchmark"] = module  # dataclasses look their module up
+        spec.loader.exec_module(module)
+    return sys.modules["montezuma_benchmark"]
+
+
+def test_portable_makes_checkout_paths_relative_and_leaves_a_sibling_alone(
+    montezuma: ModuleType,
+) -> None:
+    sibling = f"{ROOT}out/montezuma"  # starts with the checkout's path, lies beside it
+    settings = {
+        "out_dir": str(ROOT / "benchmarks" / "results" / "montezuma"),
+        "sibling": sibling,
+        "relative": "benchmarks/results",
+        "obs": "ram",
+        "steps": 1_000_000,
+    }
+    assert montezuma.portable(settings) == {
+        "out_dir": "benchmarks/results/montezuma",
+        "sibling": sibling,
+        "relative": "benchmarks/results",
+        "obs": "ram",
+        "steps": 1_000_000,
+    }
+
+
+def test_the_record_is_written_even_when_saving_the_model_fails(
+    montezuma: ModuleType, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """A stand-in for the end of a 1M-step run: every piece but the record-keeping stubbed."""
+
+    class Model:
+        def learn(self, steps: int, callback: Any) -> None:
+            pass
+
+        def save(self, path: Path) -> None:
+            raise OSError(28, "No space left on device")
+
+    class Progress:
+        def __init__(self, *args: Any) -> None:
+            self.rewards, self.game_steps, self.eval_s = [0.0, 400.0], [9, 99], 0.0
+            self.curve: list[dict[str, float]] = []
+
+    games = SimpleNamespace(
+        success_rate=0.5, mean_reward=200.0, subgoal_success={}, subgoal_attempts={}, n_games=2
+    )
+    env = SimpleNamespace(close=lambda: None, reset=lambda seed: None)
+    monkeypatch.setattr(montezuma, "make_env", lambda *args, **kwargs: env)
+    monkeypatch.setattr(montezuma, "make_model", lambda *args: Model())
+    monkeypatch.setattr(montezuma, "Progress", Progress)
+    monkeypatch.setattr(montezuma, "SubgoalMetricsCallback", lambda: SimpleNamespace(summary=dict))
+    monkeypatch.setattr(montezuma, "CallbackList", lambda callbacks: callbacks)
+    monkeypatch.setattr(montezuma, "evaluate_games", lambda *args, **kwargs: games)
+    args = montezuma.Args(steps=100, final_eval_games=2, out_dir=str(tmp_path))
+    with pytest.raises(OSError, match="No space left"):
+        montezuma.run("prl-dqn", "standard", 0, args, tmp_path)
+    record = json.loads((tmp_path / "prl-dqn_standard_s0.json").read_text())
+    assert record["eval_success"] == 0.5 and record["episodes"] == 2
+    assert record["settings"]["out_dir"] == str(tmp_path)  # outside the checkout: as given

@@ -1,0 +1,176 @@
+"""A downloaded model folder runs no code and touches no file outside itself.
+
+Each probe plants a payload that would leave a marker file, then loads the folder the
+default (safe) way: through ``load_published`` and through ``sb3-prl evaluate``. The
+load is refused in one line, or goes on safely; either way no marker appears.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from numpy.testing._private.utils import runstring
+from tampering import MARKER, tamper
+
+from sb3_prl.cli import main
+from sb3_prl.common.errors import ConfigError
+from sb3_prl.publish import build_model_repo, load_published
+from sb3_prl.training import TrainConfig, plot_learning_curve, train
+
+
+@pytest.fixture(scope="module")
+def taxi_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    config = TrainConfig(
+        env_id="sb3_prl/Taxi-PRL-v0",
+        total_timesteps=300,
+        n_eval_games=2,
+        runs_dir=str(tmp_path_factory.mktemp("runs")),
+        hyperparams={"learning_starts": 100, "buffer_size": 500},
+        checkpoint_freq=0,
+    )
+    return train(config, progress_bar=False).run_dir
+
+
+@pytest.fixture
+def folder(taxi_run: Path, tmp_path: Path) -> Path:
+    """A published Taxi folder, as someone else's download."""
+    return build_model_repo(taxi_run, "them/taxi", tmp_path / "download", video=False)
+
+
+def _edit_config(folder: Path, **changes: object) -> None:
+    config = yaml.safe_load((folder / "config.yml").read_text())
+    config.update(changes)
+    (folder / "config.yml").write_text(yaml.safe_dump(config))
+
+
+def _refused_both_ways(folder: Path, match: str, capsys: pytest.CaptureFixture[str]) -> str:
+    with pytest.raises(ConfigError, match=match):
+        load_published(folder)
+    assert main(["evaluate", str(folder), "--games", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err  # one line, no traceback
+    return err
+
+
+def test_a_published_taxi_folder_loads_back_and_plays(folder: Path) -> None:
+    model, env = load_published(folder)
+    assert Path(env.get_wrapper_attr("task").domain_file) == folder / "domain.pddl"
+    obs, _ = env.reset(seed=0)
+    action, _ = model.predict(obs, deterministic=True)
+    assert env.action_space.contains(action)
+
+
+@pytest.mark.parametrize("module_part", ["payload", "c5.payload", "this"])
+def test_a_gym_id_with_a_module_part_imports_nothing(
+    folder: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    module_part: str,
+) -> None:
+    marker = tmp_path / MARKER
+    package = tmp_path / "c5"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    for where in (tmp_path / "payload.py", package / "payload.py"):
+        where.write_text(f"open({str(marker)!r}, 'w').close()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.chdir(tmp_path)
+    _edit_config(folder, env_kwargs={"env_id": f"{module_part}:Taxi-v4"})
+    err = _refused_both_ways(folder, rf"imports module '{module_part}': refused", capsys)
+    assert f"env_kwargs.env_id='{module_part}:Taxi-v4'" in err
+    assert not marker.exists()
+    assert module_part not in sys.modules
+
+
+@pytest.mark.parametrize("target", ["file", "folder"])
+def test_a_config_cannot_write_over_your_files(
+    folder: Path, tmp_path: Path, target: str, recwarn: pytest.WarningsRecorder
+) -> None:
+    yours = tmp_path / "yours"
+    yours.mkdir()
+    monitor = yours / "monitor.csv"
+    monitor.write_text("my results\n")
+    aimed = monitor if target == "file" else yours
+    _edit_config(folder, env_kwargs={"monitor_file": str(aimed)})
+    assert main(["evaluate", str(folder), "--games", "2"]) == 0
+    assert monitor.read_text() == "my results\n"
+    assert sorted(p.name for p in yours.iterdir()) == ["monitor.csv"]
+    assert any("['monitor_file'] name files and are ignored" in str(w.message) for w in recwarn)
+
+
+def test_a_planner_command_in_a_config_is_refused(
+    folder: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    marker = tmp_path / MARKER
+    command = ["/bin/sh", "-c", f"touch {marker}"]
+    _edit_config(
+        folder, env_kwargs={"planner": "fast-downward", "planner_kwargs": {"command": command}}
+    )
+    _refused_both_ways(folder, r"planner_kwargs.command=.* would run that program", capsys)
+    assert not marker.exists()
+
+
+@pytest.mark.parametrize(
+    ("payload", "named"),
+    [
+        (runstring, "numpy.testing._private.utils.runstring"),
+        (plot_learning_curve, "sb3_prl.training.plot_learning_curve"),
+    ],
+)
+def test_a_pickled_function_is_refused_even_from_an_allowed_library(
+    folder: Path, capsys: pytest.CaptureFixture[str], payload: object, named: str
+) -> None:
+    tamper(folder / "model.zip", folder / "evil.zip", "policy_class", payload)
+    (folder / "evil.zip").replace(folder / "model.zip")
+    err = _refused_both_ways(folder, r"entry 'policy_class' refers to ", capsys)
+    assert named in err
+
+
+@pytest.mark.parametrize("how", ["symlink", "absolute link"])
+def test_pddl_files_are_read_only_from_inside_the_folder(
+    folder: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], how: str
+) -> None:
+    secret = tmp_path / "secret.txt"
+    secret.write_text("root:x:0:0:root:/root:/bin/bash\n")
+    (folder / "domain.pddl").unlink()
+    os.symlink(
+        secret if how == "absolute link" else os.path.relpath(secret, folder),
+        folder / "domain.pddl",
+    )
+    err = _refused_both_ways(folder, r"domain.pddl is a link or lies outside the folder", capsys)
+    assert "root:x" not in err
+
+
+def test_a_missing_pddl_file_is_named(folder: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (folder / "problem.pddl").unlink()
+    with pytest.raises(FileNotFoundError, match=r"no problem.pddl"):
+        load_published(folder)
+
+
+def test_a_yaml_alias_bomb_is_refused_at_once(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    lines = ['a0: &a0 ["lol"]']
+    for i in range(1, 10):
+        lines.append(f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]")
+    config = yaml.safe_load((folder / "config.yml").read_text())
+    text = yaml.safe_dump({k: v for k, v in config.items() if k != "env_kwargs"})
+    (folder / "config.yml").write_text(text + "env_kwargs:\n  " + "\n  ".join(lines) + "\n")
+    assert len((folder / "config.yml").read_bytes()) < 2_500
+    began = time.perf_counter()
+    _refused_both_ways(
+        folder, r"config.yml: not YAML that can be read safely: more than 32", capsys
+    )
+    assert time.perf_counter() - began < 10
+
+
+def test_an_oversized_config_is_refused(folder: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with (folder / "config.yml").open("a") as config:
+        config.write("# padding\n" * 120_000)
+    _refused_both_ways(folder, r"config.yml: 1,\d{3},\d{3} bytes, over the 1,000,000", capsys)
