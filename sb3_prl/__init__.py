@@ -25,13 +25,13 @@ __version__ = "0.1.0"
 
 # public name -> the module that defines it
 _LAZY_ATTRIBUTES = {
-    "HDQN": "sb3_prl.hdqn",
-    "HDQNPolicy": "sb3_prl.hdqn",
-    "PlannerGuidedWrapper": "sb3_prl.wrapper",
-    "Subgoal": "sb3_prl.goals",
-    "default_subgoal": "sb3_prl.goals",
-    "bundled_domains": "sb3_prl.domains",
-    "domain_files": "sb3_prl.domains",
+    "HDQN": "sb3_prl.learn.hdqn",
+    "HDQNPolicy": "sb3_prl.learn.hdqn",
+    "PlannerGuidedWrapper": "sb3_prl.core.wrapper",
+    "Subgoal": "sb3_prl.core.goals",
+    "default_subgoal": "sb3_prl.core.goals",
+    "bundled_domains": "sb3_prl.planning.domains",
+    "domain_files": "sb3_prl.planning.domains",
     "FastDownwardPlanner": "sb3_prl.planning",
     "GroundAction": "sb3_prl.planning",
     "GroundedTask": "sb3_prl.planning",
@@ -43,7 +43,7 @@ _LAZY_ATTRIBUTES = {
     "GameEpisode": "sb3_prl.common.contract",
 }
 # Sub-modules imported on first use as attributes: ``import sb3_prl;
-# sb3_prl.publish.load_published(...)`` works without slowing down ``import sb3_prl``.
+# sb3_prl.run.publish.load_published(...)`` works without slowing down ``import sb3_prl``.
 _LAZY_MODULES = (
     "publish",
     "training",
@@ -81,9 +81,9 @@ __all__ = [
 
 if TYPE_CHECKING:  # what the lazy attributes are, for type checkers and editors
     from sb3_prl.common.contract import GameEpisode, SubgoalOutcome
-    from sb3_prl.domains import bundled_domains, domain_files
-    from sb3_prl.goals import Subgoal, default_subgoal
-    from sb3_prl.hdqn import HDQN, HDQNPolicy
+    from sb3_prl.core.goals import Subgoal, default_subgoal
+    from sb3_prl.core.wrapper import PlannerGuidedWrapper
+    from sb3_prl.learn.hdqn import HDQN, HDQNPolicy
     from sb3_prl.planning import (
         FastDownwardPlanner,
         GroundAction,
@@ -93,7 +93,7 @@ if TYPE_CHECKING:  # what the lazy attributes are, for type checkers and editors
         PlanStatus,
         PyperplanPlanner,
     )
-    from sb3_prl.wrapper import PlannerGuidedWrapper
+    from sb3_prl.planning.domains import bundled_domains, domain_files
 
 
 def __getattr__(name: str) -> Any:

@@ -1,8 +1,8 @@
 """The contract between a PRL env and whatever reads it: one place, no string literals.
 
-:class:`~sb3_prl.wrapper.PlannerGuidedWrapper` writes these keys into every step's
+:class:`~sb3_prl.core.wrapper.PlannerGuidedWrapper` writes these keys into every step's
 ``info``; HDQN, PRLDQN, the callbacks, the curriculum, the replay buffers and the game
-loop of :func:`~sb3_prl.evaluation.evaluate_games` read them, by these names:
+loop of :func:`~sb3_prl.core.evaluation.evaluate_games` read them, by these names:
 
 =====================  ==============================================================
 key                    value

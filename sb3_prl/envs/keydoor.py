@@ -196,7 +196,7 @@ class KeyDoorEnv(gym.Env[np.ndarray, np.int64]):
         return self._obs(), reward, terminated, truncated, self._info()
 
     def get_state(self) -> tuple[Cell, bool, bool]:
-        """Where the agent is and what it has done (:class:`sb3_prl.snapshots.Snapshottable`).
+        """Where the agent is and what it has done (:class:`sb3_prl.core.snapshots.Snapshottable`).
 
         The step counter is left out on purpose: a restored attempt is still the same game,
         so its time limit keeps counting from the real reset.
@@ -315,7 +315,7 @@ def keydoor_problem_file(size: int = 7) -> Path:
     Generated files go to the temporary folder under a name that depends only on the
     size, written atomically so that parallel workers never read half a file.
     """
-    from sb3_prl.domains import domain_files
+    from sb3_prl.planning.domains import domain_files
 
     if size == 7:
         return domain_files("keydoor")[1]
@@ -346,8 +346,8 @@ def make_keydoor_prl_env(
     """
     from stable_baselines3.common.monitor import Monitor
 
-    from sb3_prl.domains import domain_files
-    from sb3_prl.wrapper import PlannerGuidedWrapper
+    from sb3_prl.core.wrapper import PlannerGuidedWrapper
+    from sb3_prl.planning.domains import domain_files
 
     base = Monitor(KeyDoorEnv(size, max_steps, render_mode), monitor_file)
     return PlannerGuidedWrapper(

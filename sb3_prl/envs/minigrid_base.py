@@ -38,7 +38,7 @@ from minigrid.core.world_object import Door, WorldObj
 from minigrid.minigrid_env import MiniGridEnv
 from minigrid.wrappers import ImgObsWrapper
 
-from sb3_prl.wrapper import AtomsFn, PlannerGuidedWrapper, ProblemFn
+from sb3_prl.core.wrapper import AtomsFn, PlannerGuidedWrapper, ProblemFn
 
 NEAR = 3  # cells per side of the one-hot window around the agent
 COMPASS_OBJECTS = ("key", "door", "goal", "box", "ball")
@@ -164,7 +164,7 @@ class SuccessInfo(gym.Wrapper):
     """Add ``info["is_success"]``: the episode ended with a positive reward.
 
     MiniGrid pays a reward only when the mission is done, and says nothing else about
-    success; SB3's Monitor and :func:`~sb3_prl.evaluation.evaluate_games` read this key.
+    success; SB3's Monitor and :func:`~sb3_prl.core.evaluation.evaluate_games` read this key.
     """
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:

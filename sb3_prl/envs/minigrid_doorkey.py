@@ -98,7 +98,7 @@ def make_doorkey_prl_env(
     :param kwargs: ``seeds``, ``max_steps``, ``render_mode``, ``monitor_file`` (see
         :func:`~sb3_prl.envs.minigrid_base.make_prl_env`) and PlannerGuidedWrapper's.
     """
-    from sb3_prl.domains import domain_files
+    from sb3_prl.planning.domains import domain_files
 
     domain, problem = domain_files("minigrid-doorkey")
     return make_prl_env(

@@ -39,6 +39,7 @@ from minigrid.core.world_object import Door, WorldObj
 from minigrid.envs import KeyCorridorEnv
 from minigrid.minigrid_env import MiniGridEnv
 
+from sb3_prl.core.wrapper import Subgoal, default_subgoal
 from sb3_prl.envs.minigrid_base import (
     LayoutCache,
     carried_type,
@@ -48,7 +49,6 @@ from sb3_prl.envs.minigrid_base import (
     on_grid,
 )
 from sb3_prl.planning import GroundAction, State
-from sb3_prl.wrapper import Subgoal, default_subgoal
 
 MAX_ROWS = 3  # MiniGrid's KeyCorridor ids have 1 to 3 rows; the universe covers 3
 
@@ -285,7 +285,7 @@ def make_keycorridor_prl_env(env_id: str = "MiniGrid-KeyCorridorS3R3-v0", **kwar
     :param kwargs: ``seeds``, ``max_steps``, ``render_mode``, ``monitor_file`` (see
         :func:`~sb3_prl.envs.minigrid_base.make_prl_env`) and PlannerGuidedWrapper's.
     """
-    from sb3_prl.domains import domain_files
+    from sb3_prl.planning.domains import domain_files
 
     domain, universe = domain_files("minigrid-keycorridor")
     kwargs.setdefault("subgoal_fn", keycorridor_subgoal)

@@ -88,7 +88,7 @@ def make_unlockpickup_prl_env(env_id: str = "MiniGrid-UnlockPickup-v0", **kwargs
     :param kwargs: ``seeds``, ``max_steps``, ``render_mode``, ``monitor_file`` (see
         :func:`~sb3_prl.envs.minigrid_base.make_prl_env`) and PlannerGuidedWrapper's.
     """
-    from sb3_prl.domains import domain_files
+    from sb3_prl.planning.domains import domain_files
 
     domain, problem = domain_files("minigrid-unlockpickup")
     return make_prl_env(env_id, domain, problem, UnlockPickupAtoms(), **kwargs)

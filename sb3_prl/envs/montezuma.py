@@ -382,7 +382,7 @@ def _with_any_door(atoms: list[str]) -> list[str]:
 
 
 def montezuma_atoms(detector: Literal["ram", "pixels"] = "ram") -> MontezumaAtoms:
-    """The atoms function of room 1 for :class:`~sb3_prl.wrapper.PlannerGuidedWrapper`."""
+    """The atoms function of room 1 for :class:`~sb3_prl.core.wrapper.PlannerGuidedWrapper`."""
     return MontezumaAtoms(detector)
 
 
@@ -488,13 +488,13 @@ def make_montezuma_env(
     :param domain: the PDDL domain (default: the bundled one); likewise ``problem``.
     :param options: ALE's own keywords (:data:`ALE_KWARGS`, as ``gym.make("ALE/...")``
         takes them: ``repeat_action_probability``, ``frameskip``, ...) go to the game,
-        like ``ale_kwargs``; the rest to :class:`~sb3_prl.wrapper.PlannerGuidedWrapper`.
+        like ``ale_kwargs``; the rest to :class:`~sb3_prl.core.wrapper.PlannerGuidedWrapper`.
         An unknown keyword is refused with the list of accepted ones.
     """
     import inspect
 
-    from sb3_prl.domains import domain_files
-    from sb3_prl.wrapper import PlannerGuidedWrapper
+    from sb3_prl.core.wrapper import PlannerGuidedWrapper
+    from sb3_prl.planning.domains import domain_files
 
     ale_kwargs = {**(ale_kwargs or {}), **{k: options.pop(k) for k in ALE_KWARGS & options.keys()}}
     accepted = set(inspect.signature(PlannerGuidedWrapper.__init__).parameters) - {

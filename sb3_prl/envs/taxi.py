@@ -35,7 +35,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.toy_text.taxi import TaxiEnv
 
-from sb3_prl.wrapper import PlannerGuidedWrapper
+from sb3_prl.core.wrapper import PlannerGuidedWrapper
 
 ENV_ID = "Taxi-v4"
 ROWS = COLUMNS = 5

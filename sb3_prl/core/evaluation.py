@@ -1,0 +1,148 @@
+"""Evaluate a trained agent over whole games, not controller episodes.
+
+A PRL-wrapped env ends an episode at every subgoal; what a user wants to know is how
+often the *game* is won and what it scores. A game ends where the wrapper reports
+``game_episode`` in info (a real end of the base env, or the planning goal reached).
+
+:func:`evaluate_games` is the package's one game loop: ``sb3-prl train``, ``evaluate``
+and ``publish`` and the benchmarks all play their games with it.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from tqdm.auto import tqdm
+
+from sb3_prl.common import contract as keys
+from sb3_prl.common.contract import Predictor, SubgoalChooser, SubgoalOutcome, attempt_outcome
+from sb3_prl.core.wrapper import find_prl_wrapper
+
+
+def subgoal_group(name: str, group: str = "action") -> str:
+    """The key under which a subgoal's statistics are kept.
+
+    ``"action"`` keeps the ground action, e.g. ``(move rope right-ladder-top)``;
+    ``"schema"`` keeps its name only, e.g. ``move``, for domains with many cells.
+    """
+    if group == "schema":
+        return name.strip("()").split()[0] if name.strip("()") else name
+    return name
+
+
+@dataclass
+class GameEvaluation:
+    """What :func:`evaluate_games` measured.
+
+    :param n_games: games played.
+    :param mean_reward: mean extrinsic return per game.
+    :param std_reward: its standard deviation.
+    :param success_rate: the share of games that ended with the planning goal (or the
+        base env's ``is_success``) holding.
+    :param mean_length: mean game length in agent steps.
+    :param subgoal_success: per subgoal (see :func:`subgoal_group`), the share of its
+        attempts that reached it.
+    :param subgoal_attempts: per subgoal, its attempts.
+    :param rewards: every game's extrinsic return, in order.
+    """
+
+    n_games: int
+    mean_reward: float
+    std_reward: float
+    success_rate: float
+    mean_length: float
+    subgoal_success: dict[str, float] = field(default_factory=dict)
+    subgoal_attempts: dict[str, int] = field(default_factory=dict)
+    rewards: list[float] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a plain dict (results.json)."""
+        return asdict(self)
+
+
+def evaluate_games(
+    model: Predictor,
+    env: gym.Env,
+    n_games: int = 20,
+    deterministic: bool = True,
+    seed: int | None = 0,
+    group: str = "action",
+    progress: bool = False,
+    frames: list[np.ndarray] | None = None,
+    frame_games: int | None = None,
+    meta: SubgoalChooser | None = None,
+) -> GameEvaluation:
+    """Play ``n_games`` whole games with ``model`` and report rewards and success.
+
+    Works on a PRL-wrapped env (games span many controller episodes) and on a flat env.
+    Game ``i`` is seeded with ``seed + i`` (or not at all if ``seed`` is None), so two
+    models compared with the same seed meet the same starts.
+
+    :param model: what acts: an SB3 model, or anything with its ``predict``.
+    :param env: a single env (not a VecEnv).
+    :param deterministic: greedy actions (and greedy subgoal choices).
+    :param group: the key of subgoal statistics, see :func:`subgoal_group`.
+    :param progress: show a progress bar.
+    :param frames: if given, ``env.render()`` frames are appended to it (for videos).
+    :param frame_games: render only the first ``frame_games`` games (None: all): a
+        video of one game need not slow the other games down.
+    :param meta: the meta-controller that chooses every subgoal after each reset of a
+        PRL env; default ``model`` itself if it is a
+        :class:`~sb3_prl.common.contract.SubgoalChooser` (HDQN), else the planner.
+    """
+    prl = find_prl_wrapper(env)
+    if meta is None and isinstance(model, SubgoalChooser):
+        meta = model
+    if prl is None:
+        meta = None  # a flat env has no subgoals to choose
+    # SB3 answers one observation with a 0-d array; an env indexing a table with its
+    # action (Taxi's) needs a plain int, as a VecEnv would hand it.
+    discrete = isinstance(env.action_space, gym.spaces.Discrete)
+    rewards: list[float] = []
+    lengths: list[int] = []
+    successes: list[bool] = []
+    attempts: dict[str, int] = defaultdict(int)
+    reached: dict[str, int] = defaultdict(int)
+    for game in tqdm(range(n_games), desc="evaluate", unit="game", disable=not progress):
+        obs, _ = env.reset(seed=None if seed is None else seed + game)
+        if meta is not None:
+            obs, _ = meta.choose_subgoal(env, obs, deterministic=deterministic)
+        total, length = 0.0, 0
+        while True:
+            if frames is not None and (frame_games is None or game < frame_games):
+                frames.append(np.asarray(env.render()))
+            action, _ = model.predict(obs, deterministic=deterministic)
+            if discrete:
+                action = int(action)
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += float(info.get(keys.EXTRINSIC_REWARD, reward))
+            length += 1
+            outcome = attempt_outcome(info)
+            if outcome is not None:
+                key = subgoal_group(info[keys.SUBGOAL], group)
+                attempts[key] += 1
+                reached[key] += outcome is SubgoalOutcome.ACHIEVED
+            game_over = keys.GAME_EPISODE in info if prl is not None else terminated or truncated
+            if game_over:
+                successes.append(bool(info.get(keys.IS_SUCCESS, False)))
+                break
+            if terminated or truncated:
+                obs, _ = env.reset()
+                if meta is not None:
+                    obs, _ = meta.choose_subgoal(env, obs, deterministic=deterministic)
+        rewards.append(total)
+        lengths.append(length)
+    return GameEvaluation(
+        n_games=n_games,
+        mean_reward=float(np.mean(rewards)),
+        std_reward=float(np.std(rewards)),
+        success_rate=float(np.mean(successes)),
+        mean_length=float(np.mean(lengths)),
+        subgoal_success={k: reached[k] / attempts[k] for k in sorted(attempts)},
+        subgoal_attempts=dict(sorted(attempts.items())),
+        rewards=rewards,
+    )

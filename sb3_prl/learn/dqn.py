@@ -1,0 +1,98 @@
+"""PRLDQN: SB3's DQN with exploration per subgoal, for PRL-wrapped envs.
+
+Stock ``DQN`` trains on a PRL env unchanged; this subclass only replaces its one global
+ε schedule by :class:`~sb3_prl.learn.exploration.SubgoalExploration` when asked to. Everything
+else (buffers, targets, save/load, callbacks) is SB3's own.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3 import DQN
+
+from sb3_prl.common import contract as keys
+from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
+from sb3_prl.learn.exploration import SubgoalExploration
+
+
+class PRLDQN(DQN):
+    """DQN whose ε is chosen per subgoal, from the desired goal in each observation.
+
+    With ``subgoal_exploration=None`` it is SB3's DQN, step for step. Otherwise DQN's
+    own schedule (``exploration_fraction`` and friends) is unused, each env's action is
+    random with the ε of the subgoal it is attempting, and each subgoal's ε anneals by
+    its own attempts and successes (read from ``info["subgoal_outcome"]``).
+    ``rollout/exploration_rate`` then logs the mean ε over the envs' current subgoals.
+
+    :param subgoal_exploration: a :class:`SubgoalExploration`, or the keyword
+        arguments of one (YAML configs), or None.
+    :param kwargs: :class:`stable_baselines3.DQN`'s arguments.
+    """
+
+    def __init__(
+        self,
+        *args: Any,
+        subgoal_exploration: SubgoalExploration | dict[str, Any] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if isinstance(subgoal_exploration, dict):
+            subgoal_exploration = SubgoalExploration(**subgoal_exploration)
+        self.subgoal_exploration = subgoal_exploration
+        super().__init__(*args, **kwargs)
+        if subgoal_exploration is not None:
+            space = self.observation_space
+            if not isinstance(space, spaces.Dict) or keys.DESIRED_GOAL not in space.spaces:
+                raise ValueError(
+                    "subgoal_exploration needs Dict observations with a 'desired_goal' "
+                    f"(a PRL-wrapped env), got {space}"
+                )
+
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        if deterministic or self.subgoal_exploration is None:
+            return super().predict(observation, state, episode_start, deterministic)
+        assert isinstance(observation, dict)
+        action, state = self.policy.predict(observation, state, episode_start, True)
+        goals = np.asarray(observation[keys.DESIRED_GOAL])
+        eps = self.subgoal_exploration.epsilons(goals)
+        self.exploration_rate = float(eps.mean())
+        explore = np.random.rand(len(eps)) < eps
+        if goals.ndim == 1:  # one observation, not a batch
+            return (np.array(self.action_space.sample()) if explore[0] else action), state
+        for i in np.flatnonzero(explore):
+            action[i] = self.action_space.sample()
+        return action, state
+
+    def _update_info_buffer(
+        self, infos: list[dict[str, Any]], dones: np.ndarray | None = None
+    ) -> None:
+        super()._update_info_buffer(infos, dones)
+        if self.subgoal_exploration is None or not isinstance(self._last_obs, dict):
+            return
+        # _last_obs is still the observation the action was taken in: its desired goal is
+        # the subgoal of the attempt that this step may have ended.
+        goals = self._last_obs[keys.DESIRED_GOAL]
+        for i, info in enumerate(infos):
+            outcome = attempt_outcome(info)
+            if outcome is not None:
+                name = str(info.get(keys.SUBGOAL, ""))
+                achieved = outcome is SubgoalOutcome.ACHIEVED
+                eps = self.subgoal_exploration.record(goals[i], achieved, name)
+                self.logger.record(f"subgoal_eps/{name}", eps)
+
+    def _on_step(self) -> None:
+        if self.subgoal_exploration is None:
+            super()._on_step()
+            return
+        rate = self.exploration_rate  # set by predict; DQN's schedule must not overwrite it
+        super()._on_step()
+        self.exploration_rate = rate
+        self.logger.record("rollout/exploration_rate", rate)
