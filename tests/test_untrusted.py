@@ -174,3 +174,27 @@ def test_an_oversized_config_is_refused(folder: Path, capsys: pytest.CaptureFixt
     with (folder / "config.yml").open("a") as config:
         config.write("# padding\n" * 120_000)
     _refused_both_ways(folder, r"config.yml: 1,\d{3},\d{3} bytes, over the 1,000,000", capsys)
+
+
+def test_a_prldqn_zip_with_an_n_step_buffer_loads_safely_and_names_its_algo(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sb3_prl.learn.buffers import DictNStepReplayBuffer
+    from sb3_prl.learn.dqn import PRLDQN
+    from sb3_prl.training import make_env
+
+    env = make_env(TrainConfig())
+    model = PRLDQN(
+        "MultiInputPolicy",
+        env,
+        learning_starts=50,
+        buffer_size=500,
+        subgoal_exploration={"anneal_attempts": 10},
+        replay_buffer_class=DictNStepReplayBuffer,
+        replay_buffer_kwargs={"n_steps": 3, "gamma": 0.9},
+    ).learn(100)
+    model.save(tmp_path / "downloaded.zip")
+    bare = ["evaluate", str(tmp_path / "downloaded.zip"), "--env", "sb3_prl/KeyDoor-PRL-v0"]
+    assert main([*bare, "--games", "1"]) == 2  # saved by PRLDQN, loaded as a DQN
+    assert "it was saved by prl_dqn: pass --algo prl_dqn" in capsys.readouterr().err
+    assert main([*bare, "--games", "1", "--algo", "prl_dqn"]) == 0  # no --trust needed
