@@ -5,7 +5,7 @@ target is a RAM detector that keeps >= 95% of the raw env's steps/s and a pixel
 detector under 100 microseconds a frame. Frames are those of the stored 400-point
 path (tests/data/montezuma_path.json), so every place of room 1 is in the sample.
 
-Run:  python benchmarks/bench_montezuma_atoms.py
+Run:  python benchmarks/bench_montezuma_atoms.py  (--help lists the settings)
 """
 
 from __future__ import annotations
@@ -25,16 +25,17 @@ from sb3_prl.envs.montezuma import (
     make_pixel_detector,
     make_ram_detector,
 )
+from sb3_prl.run.script_args import parse_args
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 @dataclass
 class Args:
-    path: Path = REPO / "tests" / "data" / "montezuma_path.json"
+    path: Path = REPO / "tests" / "data" / "montezuma_path.json"  # the frames' action path
     repeats: int = 7
     """Timings keep the best of this many runs: the least disturbed by other processes."""
-    env_steps: int = 3000
+    env_steps: int = 3000  # random actions per steps/s measurement
 
 
 def best_us(function, number: int, repeats: int) -> float:
@@ -110,4 +111,4 @@ def main(args: Args) -> None:
 
 
 if __name__ == "__main__":
-    main(Args())
+    main(parse_args(Args, description=__doc__))

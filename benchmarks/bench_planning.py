@@ -17,14 +17,13 @@ Run: ``python benchmarks/bench_planning.py`` (writes benchmarks/results/planning
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import random
 import statistics
 import sys
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from sb3_prl import bundled_domains, domain_files
@@ -37,6 +36,7 @@ from sb3_prl.planning import (
     PyperplanPlanner,
     State,
 )
+from sb3_prl.run.script_args import parse_args
 from sb3_prl.wrapper import PlannerGuidedWrapper
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -47,9 +47,9 @@ class Args:
     states: int = 30  # sampled states per domain
     fd_calls: int = 10  # Fast Downward calls per domain (each is a subprocess)
     steps: int = 20_000  # env steps per overhead repeat
-    repeats: int = 5
-    seed: int = 0
-    out: str = str(RESULTS / "planning.json")
+    repeats: int = 5  # overhead runs, raw and wrapped interleaved; the median is kept
+    seed: int = 0  # of the random walks and the random actions
+    out: str = str(RESULTS / "planning.json")  # the JSON record
 
 
 def sample_states(task: GroundedTask, n: int, rng: random.Random) -> list[State]:
@@ -205,9 +205,4 @@ def main(args: Args) -> None:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in fields(Args):
-        parser.add_argument(
-            f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default
-        )
-    main(Args(**vars(parser.parse_args())))
+    main(parse_args(Args, description=__doc__))

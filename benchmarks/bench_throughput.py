@@ -13,13 +13,12 @@ Writes benchmarks/results/throughput.json.
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -28,19 +27,22 @@ import torch
 from gymnasium.wrappers import FilterObservation
 from stable_baselines3 import DQN
 
+from sb3_prl.common import contract as keys
 from sb3_prl.curriculum import SubgoalCurriculum
 from sb3_prl.dqn import PRLDQN
 from sb3_prl.envs.montezuma import make_montezuma_env
+from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
+CONFIGS = ("dqn", "prl-dqn", "prl-eps", "prl-eps+curriculum", "prl-eps+curriculum+nstep")
 
 
 @dataclass
 class Args:
-    steps: int = 25_000
-    repeats: int = 3
-    configs: str = "dqn,prl-dqn,prl-eps,prl-eps+curriculum,prl-eps+curriculum+nstep"
-    out: str = str(RESULTS / "throughput.json")
+    steps: int = 25_000  # training steps per configuration and repeat
+    repeats: int = 3  # runs per configuration, interleaved; the median is kept
+    configs: str = comma_list(",".join(CONFIGS), choices=CONFIGS)  # "dqn" sets the ratio
+    out: str = str(RESULTS / "throughput.json")  # the JSON record
 
 
 HYPER: dict[str, Any] = {
@@ -68,7 +70,7 @@ def build(config: str) -> tuple[Callable[[], Any], str]:
             lambda: DQN(
                 "MultiInputPolicy",
                 FilterObservation(
-                    prl_env(reward_mode="extrinsic", end_on_subgoal=False), ["observation"]
+                    prl_env(reward_mode="extrinsic", end_on_subgoal=False), [keys.OBSERVATION]
                 ),
                 **HYPER,
             ),
@@ -133,9 +135,4 @@ def main(args: Args) -> None:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in fields(Args):
-        parser.add_argument(
-            f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default
-        )
-    main(Args(**vars(parser.parse_args())))
+    main(parse_args(Args, description=__doc__))

@@ -15,6 +15,9 @@ plays the test layouts greedily and reports, per failed game:
 - ``no-loop``: the game ended (its step limit) without a repeated state: the agent
   wandered.
 
+The games are played by the package's game loop, :func:`sb3_prl.evaluation.evaluate_games`;
+the loop finder is the policy it plays, which watches every state it acts in.
+
     python benchmarks/doorkey_loops.py --seed 0 --steps 150000 --size 8
 
 Writes benchmarks/results/doorkey_loops.json (one record per training seed and test
@@ -23,30 +26,46 @@ size) and prints a table of cycle kinds.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, cast
 
+import gymnasium as gym
 import torch
 from minigrid.minigrid_env import MiniGridEnv
 from stable_baselines3 import DQN
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from generalize import (
+from sb3_prl.common.contract import Predictor
+from sb3_prl.envs.minigrid_base import LEFT, RIGHT
+from sb3_prl.evaluation import evaluate_games
+from sb3_prl.run.generalize_methods import train_method
+from sb3_prl.run.generalize_setup import (
     GeneralizeConfig,
-    _prl_env,
     method_gamma,
     observation_name,
-    train_method,
+    prl_env,
 )
-
-from sb3_prl.envs.minigrid_base import LEFT, RIGHT
+from sb3_prl.run.script_args import parse_args
 from sb3_prl.wrapper import find_prl_wrapper
 
 ACTION_NAMES = ("left", "right", "forward", "pickup", "drop", "toggle", "done")
+
+
+@dataclass
+class Args:
+    seed: int = 0  # training seed
+    steps: int = 150_000  # agent steps of training
+    size: int = 8  # test DoorKey size
+    near: int = 3  # the observation's one-hot window
+    gamma: float | None = None  # PRL-DQN's gamma (None: the study's, 0.95)
+    view_size: int = 7  # MiniGrid's agent_view_size
+    test_seeds: str = "1000-1099"  # the test layouts' seeds, first-last inclusive
+    model: str | None = None  # a saved PRL-DQN zip instead of training
+    save: str | None = None  # save the trained model here
+    out: str = "benchmarks/results/doorkey_loops.json"  # records, one per seed and test set
 
 
 def grid_state(env: Any) -> tuple[Any, ...]:
@@ -69,29 +88,45 @@ def cycle_kind(actions: list[int]) -> str:
     return ",".join(ACTION_NAMES[a] for a in sorted(set(actions)))
 
 
-def play(model: Any, env: Any, seed: int, limit: int) -> dict[str, Any]:
+class LoopFinder:
+    """A model's greedy policy that notes the first state of a game it acts in twice.
+
+    A state is the grid state (:func:`grid_state`) and the subgoal being tried. The
+    loop is only noted; the game goes on to its own end (its step limit, as a rule).
+    One finder watches one game.
+    """
+
+    def __init__(self, model: Predictor, env: gym.Env) -> None:
+        prl = find_prl_wrapper(env)
+        assert prl is not None
+        self.model, self.env, self.prl = model, env, prl
+        self.seen: dict[tuple[Any, ...], int] = {}  # a state -> the step it was last met
+        self.actions: list[int] = []
+        self.loop: dict[str, Any] | None = None
+
+    def predict(self, observation: Any, deterministic: bool = True) -> tuple[int, None]:
+        subgoal = self.prl.subgoal.name
+        state = (*grid_state(self.env), subgoal)
+        action = int(self.model.predict(observation, deterministic=True)[0])
+        step = len(self.actions)
+        if self.loop is None and state in self.seen:
+            cycle = self.actions[self.seen[state] :]
+            self.loop = {
+                "step": step,
+                "subgoal": subgoal,  # not a contract key: the record's field
+                "cycle": cycle_kind(cycle),
+                "length": len(cycle),
+            }
+        self.seen[state] = step  # where the cycle would begin in this attempt
+        self.actions.append(action)
+        return action, None
+
+
+def play(model: Predictor, env: gym.Env, seed: int) -> dict[str, Any]:
     """One greedy game from layout ``seed``: success, and the first loop if any."""
-    prl = find_prl_wrapper(env)
-    assert prl is not None
-    obs, info = env.reset(seed=seed)
-    seen: dict[tuple[Any, ...], int] = {}
-    actions: list[int] = []
-    loop: dict[str, Any] | None = None
-    for step in range(limit):
-        state = (*grid_state(env), info["subgoal"])
-        action = int(model.predict(obs, deterministic=True)[0])
-        if loop is None and state in seen:
-            cycle = actions[seen[state] :]
-            loop = {"step": step, "subgoal": info["subgoal"], "cycle": cycle_kind(cycle)}
-            loop["length"] = len(cycle)
-        seen[state] = len(actions)  # where the cycle would begin in this attempt
-        actions.append(action)
-        obs, _, terminated, truncated, info = env.step(action)
-        if "game_episode" in info:
-            return {"seed": seed, "success": bool(info["is_success"]), "loop": loop}
-        if terminated or truncated:
-            obs, info = env.reset()  # the next attempt of the same game
-    return {"seed": seed, "success": False, "loop": loop}
+    finder = LoopFinder(model, env)
+    game = evaluate_games(finder, env, n_games=1, seed=seed)
+    return {"seed": seed, "success": game.successes[0], "loop": finder.loop}
 
 
 def portable_args(argv: list[str]) -> list[str]:
@@ -99,19 +134,7 @@ def portable_args(argv: list[str]) -> list[str]:
     return [Path(a).name if "/" in a else a for a in argv]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seed", type=int, default=0, help="training seed")
-    parser.add_argument("--steps", type=int, default=150_000)
-    parser.add_argument("--size", type=int, default=8, help="test DoorKey size")
-    parser.add_argument("--near", type=int, default=3, help="the observation's one-hot window")
-    parser.add_argument("--gamma", type=float, default=None, help="PRL-DQN's gamma (0.95)")
-    parser.add_argument("--view-size", type=int, default=7, help="MiniGrid's agent_view_size")
-    parser.add_argument("--test-seeds", default="1000-1099")
-    parser.add_argument("--model", default=None, help="a saved PRL-DQN zip instead of training")
-    parser.add_argument("--save", default=None, help="save the trained model here")
-    parser.add_argument("--out", default="benchmarks/results/doorkey_loops.json")
-    args = parser.parse_args()
+def main(args: Args) -> None:
     torch.set_num_threads(1)
     config = GeneralizeConfig(
         methods=("prl-dqn",),
@@ -129,16 +152,15 @@ def main() -> None:
             model.save(args.save)
     first, _, last = args.test_seeds.partition("-")
     seeds = range(int(first), int(last or first) + 1)
-    env = _prl_env(args.size, config, None)
-    limit = 10 * args.size**2  # MiniGrid's DoorKey limit
-    games = [play(model, env, s, limit + 1) for s in seeds]
+    env = prl_env(args.size, config, None)
+    games = [play(model, env, s) for s in seeds]
     failed = [g for g in games if not g["success"]]
     kinds = Counter(g["loop"]["cycle"] if g["loop"] else "no-loop" for g in failed)
-    subgoals = Counter(g["loop"]["subgoal"] for g in failed if g["loop"])
+    subgoals = Counter(g["loop"]["subgoal"] for g in failed if g["loop"])  # not a contract key
     record = {
         "seed": args.seed,
         "steps": args.steps,
-        "observation": observation_name(args.near, args.view_size),
+        "observation": observation_name(args.near, args.view_size),  # not a contract key
         "gamma": method_gamma("prl-dqn", config),
         "test_set": f"DoorKey-{args.size}x{args.size} seeds {args.test_seeds}",
         "greedy_success_rate": 1 - len(failed) / len(games),
@@ -152,7 +174,8 @@ def main() -> None:
     records = json.loads(out.read_text()) if out.exists() else []
 
     def key(r: dict[str, Any]) -> tuple[Any, ...]:
-        return (r["seed"], r["test_set"], r.get("observation"), r["steps"], r.get("gamma", 0.95))
+        observation = r.get("observation")  # not a contract key
+        return (r["seed"], r["test_set"], observation, r["steps"], r.get("gamma", 0.95))
 
     records = [r for r in records if key(r) != key(record)]
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -165,4 +188,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(parse_args(Args, description=__doc__))

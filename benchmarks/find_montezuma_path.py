@@ -15,36 +15,36 @@ It writes tests/data/montezuma_path.json, which tests/test_montezuma.py replays.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import random
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from sb3_prl.envs.montezuma import ENV_ID, RAM_BYTES, make_montezuma_base_env
+from sb3_prl.run.script_args import parse_args
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 @dataclass
 class Args:
-    seed: int = 0
-    frameskip: int = 4
-    repeat_action_probability: float = 0.0
+    seed: int = 0  # of the emulator and of the search
+    frameskip: int = 4  # emulator frames per agent step
+    repeat_action_probability: float = 0.0  # sticky actions off: the path must replay exactly
     target_reward: float = 400.0
     """Stop as soon as one trajectory collects this much (key 100 + right door 300)."""
-    time_budget_s: float = 110.0
+    time_budget_s: float = 110.0  # give up (keeping the best trajectory) after this long
     explore_steps: int = 40
     """Agent steps of random exploration from a restored cell."""
     repeat_action: float = 0.9
     """Chance to keep the previous random action: long runs cross gaps, short ones jitter."""
-    cell_size: int = 8
+    cell_size: int = 8  # a cell's side, in the RAM's units of the player's x and y
     actions: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 11, 12)
     """NOOP, FIRE, UP, RIGHT, LEFT, DOWN, RIGHTFIRE, LEFTFIRE: enough for room 1."""
-    output: Path = REPO / "tests" / "data" / "montezuma_path.json"
+    output: Path = REPO / "tests" / "data" / "montezuma_path.json"  # the path file written
 
 
 @dataclass
@@ -177,16 +177,5 @@ def main(args: Args) -> None:
     print(f"wrote {args.output}")
 
 
-def parse_args() -> Args:
-    """Every scalar field of Args is a --flag: --seed 1 --time-budget-s 60 ..."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for spec in fields(Args):
-        if spec.type in ("int", "float", "Path"):
-            kind = {"int": int, "float": float, "Path": Path}[spec.type]
-            flag = "--" + spec.name.replace("_", "-")
-            parser.add_argument(flag, type=kind, default=spec.default, dest=spec.name)
-    return Args(**vars(parser.parse_args()))
-
-
 if __name__ == "__main__":
-    main(parse_args())
+    main(parse_args(Args, description=__doc__))

@@ -9,10 +9,9 @@ Run: ``python benchmarks/keydoor_learning.py`` (writes benchmarks/results/keydoo
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import gymnasium as gym
@@ -22,6 +21,7 @@ from stable_baselines3 import DQN
 import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
 from sb3_prl.envs.keydoor import KeyDoorEnv
 from sb3_prl.evaluation import evaluate_games
+from sb3_prl.run.script_args import comma_list, parse_args
 from sb3_prl.training import KEYDOOR_DQN
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -29,9 +29,9 @@ RESULTS = Path(__file__).resolve().parent / "results"
 
 @dataclass
 class Args:
-    seeds: str = "0,1,2"
-    steps: int = 3_000
-    games: int = 50
+    seeds: str = comma_list("0,1,2", item=int)  # training seeds, one run per method each
+    steps: int = 3_000  # agent steps of training per run
+    games: int = 50  # greedy games per trained model, on the same seeds
 
 
 def success(make_env, policy: str, seed: int, args: Args) -> float:  # type: ignore[no-untyped-def]
@@ -57,7 +57,4 @@ def main(args: Args) -> None:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in fields(Args):
-        parser.add_argument(f"--{f.name}", type=type(f.default), default=f.default)
-    main(Args(**vars(parser.parse_args())))
+    main(parse_args(Args, description=__doc__))

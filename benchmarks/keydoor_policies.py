@@ -18,13 +18,12 @@ HDQNPolicy-per_subgoal``, as the stored results were made, 3.5). The baselines::
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -36,9 +35,13 @@ from stable_baselines3.common.callbacks import BaseCallback
 import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
 from sb3_prl.evaluation import evaluate_games
 from sb3_prl.hdqn import HDQN, HDQNPolicy
+from sb3_prl.run.script_args import parse_args
 from sb3_prl.training import KEYDOOR_DQN
 
-VARIANTS: dict[str, dict[str, Any]] = {
+Variant = Literal[
+    "MultiInputPolicy", "HDQNPolicy", "HDQNPolicy-per_subgoal", "HDQN-learned", "HDQN-planner"
+]
+VARIANTS: dict[Variant, dict[str, Any]] = {
     "MultiInputPolicy": {"algo": DQN, "policy": "MultiInputPolicy"},
     "HDQNPolicy": {"algo": DQN, "policy": HDQNPolicy},
     "HDQNPolicy-per_subgoal": {"algo": DQN, "policy": HDQNPolicy, "heads": "per_subgoal"},
@@ -49,21 +52,20 @@ VARIANTS: dict[str, dict[str, Any]] = {
 
 @dataclass
 class Args:
-    env_id: str = "sb3_prl/KeyDoor-PRL-v0"
+    env_id: str = "sb3_prl/KeyDoor-PRL-v0"  # the PRL env every variant trains on
     sizes: tuple[int, ...] = (7, 11)
     """Grid sizes; the 7x7 default is solved by every policy within 1k steps, so 11x11
     (longer plans, twice the cells) is where they can differ."""
-    variants: tuple[str, ...] = ("MultiInputPolicy", "HDQNPolicy")
+    variants: tuple[Variant, ...] = ("MultiInputPolicy", "HDQNPolicy")
     """The target pair; add ``HDQNPolicy-per_subgoal`` for the per-fact heads."""
-    seeds: tuple[int, ...] = (0, 1, 2)
+    seeds: tuple[int, ...] = (0, 1, 2)  # training seeds, one run per variant and size each
     checkpoints: tuple[int, ...] = (1_000, 1_500, 2_000, 3_000, 5_000)
     """Agent steps at which the model is evaluated; the last one is the budget (learning
     starts at 500 steps, exploration ends at 30% of the budget)."""
-    n_eval_games: int = 20
+    n_eval_games: int = 20  # games per evaluation, the same seeded starts for every variant
     torch_threads: int = 1
     """Tiny networks: one thread is several times faster than two contended ones."""
-    output: Path = Path("benchmarks/results/keydoor_policies.json")
-    hyperparams: dict[str, Any] = field(default_factory=lambda: dict(KEYDOOR_DQN))
+    output: Path = Path("benchmarks/results/keydoor_policies.json")  # the JSON report
 
 
 class EvaluateAt(BaseCallback):
@@ -81,9 +83,9 @@ class EvaluateAt(BaseCallback):
         return True
 
 
-def make_model(args: Args, variant: str, size: int, seed: int) -> BaseAlgorithm:
+def make_model(args: Args, variant: Variant, size: int, seed: int) -> BaseAlgorithm:
     spec = VARIANTS[variant]
-    hyperparams = dict(args.hyperparams)
+    hyperparams = dict(KEYDOOR_DQN)
     if "heads" in spec:
         hyperparams["policy_kwargs"] = {
             **hyperparams.get("policy_kwargs", {}),
@@ -94,13 +96,12 @@ def make_model(args: Args, variant: str, size: int, seed: int) -> BaseAlgorithm:
     return spec["algo"](spec["policy"], env, seed=seed, **hyperparams, **extra)
 
 
-def run(args: Args, variant: str, size: int, seed: int) -> dict[str, Any]:
+def run(args: Args, variant: Variant, size: int, seed: int) -> dict[str, Any]:
     eval_env = gym.make(args.env_id, size=size)
 
     def evaluate(model: BaseAlgorithm) -> float:
-        # the same seeded starts for every variant and training seed
-        if isinstance(model, HDQN):
-            return evaluate_games(model, eval_env, args.n_eval_games, seed=10_000).success_rate
+        # the same seeded starts for every variant and training seed; an HDQN model
+        # chooses its subgoals itself (evaluate_games asks it)
         return evaluate_games(model, eval_env, args.n_eval_games, seed=10_000).success_rate
 
     model = make_model(args, variant, size, seed)
@@ -150,7 +151,7 @@ def main(args: Args) -> dict[str, Any]:
         print_table(args, size, results[f"size{size}"])
 
     report = {
-        "args": {**asdict(args), "output": str(args.output)},
+        "args": {**asdict(args), "output": str(args.output), "hyperparams": KEYDOOR_DQN},
         "machine": {"python": platform.python_version(), "torch": th.__version__},
         "results": results,
     }
@@ -159,22 +160,5 @@ def main(args: Args) -> dict[str, Any]:
     return report
 
 
-def parse_args() -> Args:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", nargs="+", type=int, default=Args.sizes)
-    parser.add_argument("--variants", nargs="+", choices=sorted(VARIANTS), default=Args.variants)
-    parser.add_argument("--seeds", nargs="+", type=int, default=Args.seeds)
-    parser.add_argument("--checkpoints", nargs="+", type=int, default=Args.checkpoints)
-    parser.add_argument("--output", type=Path, default=Args.output)
-    parsed = parser.parse_args()
-    return Args(
-        sizes=tuple(parsed.sizes),
-        variants=tuple(parsed.variants),
-        seeds=tuple(parsed.seeds),
-        checkpoints=tuple(parsed.checkpoints),
-        output=parsed.output,
-    )
-
-
 if __name__ == "__main__":
-    main(parse_args())
+    main(parse_args(Args, description=__doc__))

@@ -31,15 +31,14 @@ Pixel run (84x84 frames, NatureCNN; for a GPU)::
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import sys
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -49,53 +48,59 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from sb3_prl.callbacks import SubgoalMetricsCallback
+from sb3_prl.common import contract as keys
 from sb3_prl.curriculum import SubgoalCurriculum
 from sb3_prl.dqn import PRLDQN
 from sb3_prl.envs.montezuma import make_montezuma_env
 from sb3_prl.evaluation import evaluate_games
+from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
 WINDOW = 100
+METHODS = ("prl-eps", "prl-dqn", "dqn", "hdqn", "sorl-style")
+PROTOCOLS = ("standard", "curriculum")
+EVAL_EPSILON = 0.05  # DQN's evaluation ε (Mnih et al., 2015), reported beside greedy
 
 
 @dataclass
 class Args:
-    methods: str = "prl-eps"
-    protocols: str = "curriculum"
-    seeds: str = "0"
-    steps: int = 1_000_000
-    obs: str = "ram"  # "ram" (CPU, MLP) or "pixels" (NatureCNN, for a GPU)
-    detector: str = "ram"
-    device: str = "auto"
-    repeat_action_probability: float = 0.25  # ALE/MontezumaRevenge-v5's default
-    frameskip: int = 4
-    max_game_steps: int = 27_000  # ALE v5's 108,000 frames, counted from the real reset
-    max_subgoal_steps: int = 200
-    learning_rate: float = 1e-4
-    buffer_size: int = 200_000
-    learning_starts: int = 10_000
-    batch_size: int = 64
-    gamma: float = 0.99
+    methods: str = comma_list("prl-eps", choices=METHODS)  # the learners (module docstring)
+    protocols: str = comma_list("curriculum", choices=PROTOCOLS)  # how training games go
+    seeds: str = comma_list("0", item=int)  # one run per method, protocol and seed
+    steps: int = 1_000_000  # agent steps of training per run
+    obs: Literal["ram", "pixels"] = "ram"  # RAM bytes (CPU, MLP) or 84x84 frames (NatureCNN)
+    detector: Literal["ram", "pixels"] = "ram"  # what reads the atoms: RAM bytes or the screen
+    device: str = "auto"  # torch device of the networks: auto, cpu, cuda, cuda:1, ...
+    repeat_action_probability: float = 0.25  # sticky actions; ALE/MontezumaRevenge-v5's default
+    frameskip: int = 4  # emulator frames per agent step
+    max_game_steps: int = 27_000  # a training game's limit: ALE v5's 108,000 frames
+    max_subgoal_steps: int = 200  # agent steps an attempt at a subgoal may take
+    learning_rate: float = 1e-4  # Adam's, for every method
+    buffer_size: int = 200_000  # transitions the replay buffer keeps
+    learning_starts: int = 10_000  # agent steps of random play before learning
+    batch_size: int = 64  # transitions per gradient step
+    gamma: float = 0.99  # the discount of every method
     exploration_fraction: float = 0.2  # DQN's global schedule (prl-dqn, dqn, h-DQN)
-    exploration_final_eps: float = 0.05
+    exploration_final_eps: float = 0.05  # the ε that schedule ends at
     anneal_attempts: int = 500  # prl-eps: attempts over which a subgoal's ε anneals
-    anneal_on: str = "attempts"  # prl-eps: anneal by a subgoal's "attempts" or "successes"
+    anneal_on: Literal["attempts", "successes"] = "attempts"  # prl-eps: what anneals ε
     restore_prob: float = 0.5  # curriculum: after a failure, restore an archived start
     restart_prob: float = 0.0  # curriculum: after a failure, restart the game
     rehearsal: float = 0.1  # curriculum: weight floor of a mastered subgoal
-    focus: str = "plan"  # curriculum: restore subgoals of real-reset plans ("plan") or "all"
+    focus: Literal["plan", "all"] = "plan"  # not a contract key: SubgoalCurriculum's
+    """curriculum: restore subgoals of real-reset plans, or all subgoals"""
     timeout_terminates: bool = False  # a subgoal timeout is a failure, not a truncation
     n_steps: int = 1  # n-step returns (sb3_prl.buffers.DictNStepReplayBuffer) when > 1
     step_penalty: float = 0.0  # PRL methods: subtracted from the intrinsic reward every step
-    eval_freq: int = 25_000
-    eval_games: int = 10
-    final_eval_games: int = 100
-    eval_max_game_steps: int = 1_500  # a greedy game opens a door in ~320 steps or not at all
-    out_dir: str = str(RESULTS / "montezuma")
+    eval_freq: int = 25_000  # agent steps between two points of the greedy curve
+    eval_games: int = 10  # greedy games per point of the curve
+    final_eval_games: int = 100  # greedy games at the end (half as many at eps 0.05)
+    eval_max_game_steps: int = 1_500  # an eval game's limit: a door in ~320 steps or never
+    out_dir: str = str(RESULTS / "montezuma")  # where the runs' CSVs, models and records go
     n_envs: int = 1  # > 1: SubprocVecEnv, one process per env (more cores)
     threads: int = 1  # torch threads: one is fastest for these small nets on 2 cores
     variant: str = ""  # a label for these settings, part of the run's name (e.g. "nstep3")
-    summarize: bool = False
+    summarize: bool = False  # train nothing: merge the runs in --out-dir, table and plots
 
 
 def make_env(method: str, protocol: str, args: Args, *, evaluation: bool = False) -> gym.Env:
@@ -118,7 +123,7 @@ def make_env(method: str, protocol: str, args: Args, *, evaluation: bool = False
         # The same game and observation, extrinsic reward only, one game per episode;
         # the wrapper is kept only to end the game at the door as PRL's games end.
         env = make_montezuma_env(**common, reward_mode="extrinsic", end_on_subgoal=False)
-        return FilterObservation(env, ["observation"])
+        return FilterObservation(env, [keys.OBSERVATION])
     env = make_montezuma_env(**common)
     if protocol == "curriculum" and not evaluation:
         env = SubgoalCurriculum(
@@ -162,23 +167,6 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
     return HDQN("HDQNPolicy", env, meta=meta, **hyper)
 
 
-class EpsilonGreedy:
-    """A model's greedy action, replaced by a random one with probability ``eps``."""
-
-    def __init__(self, model: Any, eps: float, seed: int = 0) -> None:
-        self.model, self.eps = model, eps
-        self._rng = np.random.default_rng(seed)
-
-    def predict(self, obs: Any, deterministic: bool = True) -> tuple[Any, None]:
-        action, _ = self.model.predict(obs, deterministic=True)
-        if self._rng.random() < self.eps:
-            action = np.array(self.model.action_space.sample())
-        return action, None
-
-    def __getattr__(self, name: str) -> Any:  # HDQN's set_subgoal and the like
-        return getattr(self.model, name)
-
-
 class Progress(BaseCallback):
     """Logs training games and the greedy curve to CSV as they come: a crash loses nothing."""
 
@@ -202,7 +190,7 @@ class Progress(BaseCallback):
 
     def _on_step(self) -> bool:
         for info in self.locals["infos"]:
-            game = info.get("game_episode")
+            game = info.get(keys.GAME_EPISODE)
             if game is not None:
                 self.rewards.append(float(game["r"]))
                 self.game_steps.append(self.num_timesteps)
@@ -212,7 +200,7 @@ class Progress(BaseCallback):
                         self.num_timesteps,
                         game["r"],
                         game["l"],
-                        int(game["is_success"]),
+                        int(game[keys.IS_SUCCESS]),
                         game.get("restores", 0),
                     ]
                 )
@@ -305,7 +293,12 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
     train_s = time.perf_counter() - start - progress.eval_s
     greedy = evaluate_games(model, eval_env, args.final_eval_games, seed=None)
     noisy = evaluate_games(
-        EpsilonGreedy(model, 0.05, seed), eval_env, args.final_eval_games // 2, seed=None
+        model,
+        eval_env,
+        args.final_eval_games // 2,
+        seed=None,  # the eval env's own stream goes on
+        epsilon=EVAL_EPSILON,
+        epsilon_seed=seed,
     )
     rewards = progress.rewards
     to_400 = first_reaching(rewards, 400)
@@ -445,12 +438,4 @@ def main(args: Args) -> None:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in fields(Args):
-        if isinstance(f.default, bool):
-            parser.add_argument(f"--{f.name.replace('_', '-')}", action="store_true")
-        else:
-            parser.add_argument(
-                f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default
-            )
-    main(Args(**vars(parser.parse_args())))
+    main(parse_args(Args, description=__doc__))

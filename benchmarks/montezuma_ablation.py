@@ -14,11 +14,13 @@ far; "-" is a point the run has not reached.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
 BEST = "--timeout-terminates --n-steps 3 --gamma 0.95"
@@ -51,6 +53,12 @@ NOT_RUN = [
 ]
 
 
+@dataclass
+class Args:
+    out_dir: str = str(RESULTS / "montezuma")  # where benchmarks/montezuma.py wrote the runs
+    seeds: str = comma_list("0,1,2", item=int)  # the seeds to look for
+
+
 def _curve(path: Path) -> list[tuple[int, float]]:
     with path.open() as handle:
         return [(int(r["step"]), float(r["door_rate"])) for r in csv.DictReader(handle)]
@@ -79,16 +87,15 @@ def seed_record(out: Path, name: str, seed: int) -> dict[str, Any] | None:
         success = json.loads(final.read_text()).get("eval_subgoal_success") or {}
         if success:
             skill = min(success, key=success.get)
-            record["weakest_skill"] = {"subgoal": skill, "greedy_success": success[skill]}
+            record["weakest_skill"] = {
+                "subgoal": skill,  # not a contract key: the record's field
+                "greedy_success": success[skill],
+            }
             record["final_door_rate_100_games"] = json.loads(final.read_text())["eval_success"]
     return record
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out-dir", default=str(RESULTS / "montezuma"), help="run CSVs")
-    parser.add_argument("--seeds", default="0,1,2", help="seeds to look for")
-    args = parser.parse_args()
+def main(args: Args) -> None:
     out = Path(args.out_dir)
     seeds = [int(s) for s in args.seeds.split(",")]
     table = []
@@ -119,4 +126,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(parse_args(Args, description=__doc__))

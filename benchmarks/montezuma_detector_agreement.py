@@ -13,27 +13,27 @@ Run:  python benchmarks/montezuma_detector_agreement.py
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
 from collections import Counter
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from sb3_prl.envs.montezuma import RAM_BYTES, MontezumaAtoms, make_montezuma_base_env
+from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
 @dataclass
 class Args:
-    seeds: str = "0,1,2,3,4"
+    seeds: str = comma_list("0,1,2,3,4", item=int)  # one random play per seed
     steps: int = 20_000
     """Agent steps per seed (frameskip 4): ~20 s of one core per seed."""
-    repeat_action_probability: float = 0.25
+    repeat_action_probability: float = 0.25  # sticky actions, ALE v5's default
     top: int = 5
     """How many of the most frequent disagreements to keep per seed, for diagnosis."""
 
@@ -105,7 +105,4 @@ def main(args: Args) -> None:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in fields(Args):
-        parser.add_argument(f"--{f.name}", type=type(f.default), default=f.default)
-    main(Args(**vars(parser.parse_args())))
+    main(parse_args(Args, description=__doc__))

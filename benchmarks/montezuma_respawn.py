@@ -8,9 +8,11 @@ door: ``(move start-platform left-ledge)``, ``(move left-ledge left-door)``,
 
 This script builds that state in the emulator (the stored 400-point path up to the key,
 then the fall, with sticky actions off), snapshots it, and plays a trained policy from it
-``--games`` times (each a restore; sticky actions back on, so the attempts differ): how
-often a door opens, in how many steps, and with which plan. Then the same policy plays
-the same number of whole games from real resets, for comparison. Greedy, and at ε = 0.05.
+``--games`` times (each game a real reset, then a restore of the snapshot; sticky actions
+back on, so the games differ): how often a door opens, in how many steps, and with which
+plan. Then the same policy plays the same number of whole games from real resets, for
+comparison. Greedy, and at ε = 0.05. Every game is played by the package's game loop,
+:func:`sb3_prl.evaluation.evaluate_games` (its ``start`` and ``epsilon``).
 
     python benchmarks/montezuma_respawn.py --model benchmarks/results/montezuma/RUN_model.zip
 
@@ -19,11 +21,10 @@ Writes benchmarks/results/montezuma_respawn.json.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
-from collections import Counter
-from dataclasses import asdict, dataclass, fields
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,8 +33,11 @@ import numpy as np
 import torch
 from stable_baselines3 import DQN
 
+from sb3_prl.common import contract as keys
 from sb3_prl.envs.montezuma import make_montezuma_env
-from sb3_prl.wrapper import PlannerGuidedWrapper, PRLState, find_prl_wrapper
+from sb3_prl.evaluation import GameEvaluation, evaluate_games
+from sb3_prl.run.script_args import parse_args
+from sb3_prl.wrapper import PRLState, find_prl_wrapper
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PATH_FILE = Path(__file__).resolve().parents[1] / "tests" / "data" / "montezuma_path.json"
@@ -43,25 +47,28 @@ STEPS_AFTER_KEY = 12  # route actions after the key's step: standing on the left
 
 @dataclass
 class Args:
-    model: str = ""
-    games: int = 100
-    max_steps: int = 1_500  # a play that has not opened a door by then counts as failed
-    eps: float = 0.05
-    repeat_action_probability: float = 0.25
-    seed: int = 0
-    out: str = str(RESULTS / "montezuma_respawn.json")
+    model: str = ""  # a trained PRL model's zip (benchmarks/montezuma.py saves one)
+    games: int = 100  # games per start and policy
+    max_steps: int = 1_500  # a game that has not opened a door by then counts as failed
+    eps: float = 0.05  # the ε of the noisy policy (a random action at that rate)
+    repeat_action_probability: float = 0.25  # sticky actions while playing
+    seed: int = 0  # of the sticky actions and the random actions
+    out: str = str(RESULTS / "montezuma_respawn.json")  # the JSON record
 
 
 def make_env(args: Args) -> gym.Env:
+    """The PRL env of room 1; a game ends, failed, ``max_steps`` after its start."""
     return make_montezuma_env(
         ale_kwargs={"repeat_action_probability": args.repeat_action_probability},
         scale_ram=True,
         max_subgoal_steps=200,
+        max_game_steps=args.max_steps,
     )
 
 
 def respawn_with_key(env: gym.Env, seed: int) -> tuple[PRLState, list[str]]:
-    """The game just after a death that followed the key: a snapshot and the plan there.
+    """The game just after a death that followed the key: a snapshot there, and the plan
+    from a fresh game's start.
 
     Replays the stored path with sticky actions off (a seeded reset reloads the ROM with
     the new setting), walks off the left platform, and waits for the respawn; then puts
@@ -75,54 +82,30 @@ def respawn_with_key(env: gym.Env, seed: int) -> tuple[PRLState, list[str]]:
     actions = path["actions"][: path["key_step"] + 1 + STEPS_AFTER_KEY] + [RIGHT] * 200
     ale.setFloat("repeat_action_probability", 0.0)
     try:
-        env.reset(seed=int(path["seed"]))
+        _, info = env.reset(seed=int(path["seed"]))
+        start_plan = list(info[keys.PLAN])
         for action in actions:
             *_, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
                 _, info = env.reset()
                 state = prl.state
                 if "(has-key)" in state and "(alive)" in state and info["lives"] < 5:
-                    return prl.get_state(), list(info["plan"])
+                    return prl.get_state(), start_plan
         raise RuntimeError("the fall after the key did not end in a respawn with the key")
     finally:
         ale.setFloat("repeat_action_probability", sticky)
         env.reset(seed=seed)
 
 
-def play(
-    model: Any,
-    env: gym.Env,
-    prl: PlannerGuidedWrapper,
-    start: PRLState | None,
-    args: Args,
-    eps: float,
-    rng: np.random.Generator,
-) -> dict[str, Any]:
-    """One play until a door opens, the game ends or ``max_steps``: from a snapshot or a reset."""
-    if start is None:
-        obs, info = env.reset(options={"reset_game": True})
-    else:
-        obs, info = prl.restore(start)
-    plan = tuple(info["plan"])
-    for step in range(1, args.max_steps + 1):
-        action, _ = model.predict(obs, deterministic=True)
-        if rng.random() < eps:
-            action = env.action_space.sample()
-        obs, _, terminated, truncated, info = env.step(action)
-        if "game_episode" in info:
-            return {"door": bool(info["is_success"]), "steps": step, "plan": plan}
-        if terminated or truncated:
-            obs, info = env.reset()
-    return {"door": False, "steps": args.max_steps, "plan": plan}
-
-
-def summary(plays: list[dict[str, Any]]) -> dict[str, Any]:
-    doors = [p["steps"] for p in plays if p["door"]]
+def summary(games: GameEvaluation, plan: Sequence[str]) -> dict[str, Any]:
+    """A block of games: door rate, steps to a door, the plan every game began with (one
+    snapshot, or the one room's real reset, always plans the same)."""
+    doors = [length for length, won in zip(games.lengths, games.successes, strict=True) if won]
     return {
-        "games": len(plays),
-        "door_rate": len(doors) / len(plays),
+        "games": games.n_games,
+        "door_rate": games.success_rate,
         "mean_steps_to_door": float(np.mean(doors)) if doors else None,
-        "plans": {" ".join(plan): n for plan, n in Counter(p["plan"] for p in plays).items()},
+        "plans": {" ".join(plan): games.n_games},
     }
 
 
@@ -131,19 +114,27 @@ def main(args: Args) -> dict[str, Any]:
     if not args.model:
         raise SystemExit("--model: a trained PRL model's zip (benchmarks/montezuma.py saves one)")
     env = make_env(args)
-    env.action_space.seed(args.seed)
-    prl = find_prl_wrapper(env)
-    assert prl is not None
     model = DQN.load(args.model, device="cpu")
-    snapshot, plan = respawn_with_key(env, args.seed)
-    rng = np.random.default_rng(args.seed)
+    snapshot, start_plan = respawn_with_key(env, args.seed)
+    plan = list(snapshot.plan_names)
     results: dict[str, Any] = {"respawn_plan": plan}
     print(f"plan from the respawn with the key: {plan}")
     print(f"{'start':<10}{'policy':<10}{'games':>6}{'door':>7}{'steps to door':>15}")
-    for start_name, start in (("respawn", snapshot), ("reset", None)):
+    for start_name, start, first_plan in (
+        ("respawn", snapshot, plan),
+        ("reset", None, start_plan),
+    ):
         for policy, eps in (("greedy", 0.0), (f"eps {args.eps}", args.eps)):
-            plays = [play(model, env, prl, start, args, eps, rng) for _ in range(args.games)]
-            record = summary(plays)
+            games = evaluate_games(
+                model,
+                env,
+                args.games,
+                seed=None,  # one stream of sticky actions, seeded once by respawn_with_key
+                start=start,
+                epsilon=eps,
+                epsilon_seed=args.seed,
+            )
+            record = summary(games, first_plan)
             results[f"{start_name}/{policy}"] = record
             steps = record["mean_steps_to_door"]
             print(
@@ -164,9 +155,4 @@ def main(args: Args) -> dict[str, Any]:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in fields(Args):
-        parser.add_argument(
-            f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default
-        )
-    main(Args(**vars(parser.parse_args())))
+    main(parse_args(Args, description=__doc__))

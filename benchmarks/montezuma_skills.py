@@ -44,14 +44,13 @@ Random policy only (cheap, a few seconds a skill)::
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import subprocess
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -62,7 +61,10 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_prl.buffers import DictNStepReplayBuffer
+from sb3_prl.common import contract as keys
+from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
 from sb3_prl.envs.montezuma import make_montezuma_env
+from sb3_prl.run.script_args import comma_list, parse_args
 from sb3_prl.wrapper import PlannerGuidedWrapper, PRLState, find_prl_wrapper
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -70,6 +72,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 PATH_FILE = ROOT / "tests" / "data" / "montezuma_path.json"
 
 UP, LEFT, LEFTFIRE = 2, 4, 12
+SKILLS = 20  # subgoals of the plan from the game's start (tests/test_montezuma_skills.py)
 DETOUR_FROM = "(move start-platform left-ledge)"
 LEFT_DOOR_DETOUR: tuple[int, ...] = (UP,) * 15 + (LEFT,) * 2 + (LEFTFIRE,) + (LEFT,) * 8
 """From the start of :data:`DETOUR_FROM` on the path: finish the climb onto the start
@@ -80,29 +83,29 @@ found by trying 0..7 steps left before the jump at sticky 0: only 2 and 3 land).
 
 @dataclass
 class Args:
-    skills: str = "all"  # comma list of plan indices (0..18), or "all"
-    max_steps_per_skill: int = 200_000
+    skills: str = comma_list("all", choices=("all", *map(str, range(SKILLS))))  # by plan index
+    max_steps_per_skill: int = 200_000  # a skill's training budget in agent steps
     eval_freq: int = 5_000  # greedy attempts every this many training steps
-    eval_attempts: int = 20
+    eval_attempts: int = 20  # greedy attempts per evaluation
     target: float = 0.9  # greedy success that ends a skill's training
-    random_attempts: int = 200
+    random_attempts: int = 200  # the random policy's attempts per skill
     random_only: bool = False  # measure the random policy only, train nothing
-    seed: int = 0
-    repeat_action_probability: float = 0.25  # ALE/MontezumaRevenge-v5's default
-    frameskip: int = 4
-    max_subgoal_steps: int = 200
-    learning_rate: float = 1e-4
-    buffer_size: int = 100_000
-    learning_starts: int = 2_000
-    batch_size: int = 64
-    gamma: float = 0.99
-    train_freq: int = 4
-    target_update_interval: int = 2_000
+    seed: int = 0  # of the sticky actions, the random policy and the networks
+    repeat_action_probability: float = 0.25  # sticky actions; ALE/MontezumaRevenge-v5's default
+    frameskip: int = 4  # emulator frames per agent step
+    max_subgoal_steps: int = 200  # agent steps an attempt may take
+    learning_rate: float = 1e-4  # DQN's Adam
+    buffer_size: int = 100_000  # transitions the replay buffer keeps
+    learning_starts: int = 2_000  # agent steps of random play before learning
+    batch_size: int = 64  # transitions per gradient step
+    gamma: float = 0.99  # the discount
+    train_freq: int = 4  # agent steps per gradient step
+    target_update_interval: int = 2_000  # agent steps between target network updates
     exploration_fraction: float = 0.3  # of the skill's budget: ε anneals 1 -> final eps
-    exploration_final_eps: float = 0.05
+    exploration_final_eps: float = 0.05  # the ε that schedule ends at
     timeout_terminates: bool = False  # a subgoal timeout is a failure, not a truncation
     n_steps: int = 1  # n-step returns (sb3_prl.buffers.DictNStepReplayBuffer) when > 1
-    out: str = str(RESULTS / "montezuma_skills.json")
+    out: str = str(RESULTS / "montezuma_skills.json")  # the JSON records (a CSV beside it)
     threads: int = 1  # torch threads: one is fastest for these small nets on 2 cores
 
 
@@ -156,26 +159,27 @@ def skill_starts(env: gym.Env, seed: int) -> list[SkillStart]:
     ale.setFloat("repeat_action_probability", 0.0)
     try:
         _, info = env.reset(seed=path_seed)  # a seeded reset reloads the ROM: 0.0 applies
-        plan = list(info["plan"])
+        plan = list(info[keys.PLAN])
         starts: list[SkillStart] = []
         queue, step = list(actions), 0
         while True:
             index = len(starts)
-            if info["subgoal"] != plan[index]:
+            subgoal = info[keys.SUBGOAL]
+            if subgoal != plan[index]:
                 raise RuntimeError(
-                    f"the route's attempt {index} is {info['subgoal']}, the plan's {plan[index]}"
+                    f"the route's attempt {index} is {subgoal}, the plan's {plan[index]}"
                 )
-            starts.append(SkillStart(index, info["subgoal"], step, prl.get_state(), _ram(env)))
+            starts.append(SkillStart(index, subgoal, step, prl.get_state(), _ram(env)))
             if len(starts) == len(plan):
                 break
-            if info["subgoal"] == DETOUR_FROM:
+            if subgoal == DETOUR_FROM:
                 queue = list(LEFT_DOOR_DETOUR)
             terminated = truncated = False
             while queue and not (terminated or truncated):
                 _, _, terminated, truncated, info = env.step(queue.pop(0))
                 step += 1
             if not (terminated or truncated):
-                raise RuntimeError(f"the route ends inside attempt {index} ({info['subgoal']})")
+                raise RuntimeError(f"the route ends inside attempt {index} ({subgoal})")
             _, info = env.reset()
     finally:
         ale.setFloat("repeat_action_probability", sticky)
@@ -228,8 +232,8 @@ def run_attempts(env: gym.Env, act: Callable[[Any], Any], attempts: int) -> Atte
         while True:
             obs, _, terminated, truncated, info = env.step(act(obs))
             if terminated or truncated:
-                if info.get("subgoal_outcome") == "achieved":
-                    steps_of_successes.append(int(info["subgoal_steps"]))
+                if attempt_outcome(info) is SubgoalOutcome.ACHIEVED:
+                    steps_of_successes.append(int(info[keys.SUBGOAL_STEPS]))
                 break
     mean = float(np.mean(steps_of_successes)) if steps_of_successes else None
     return Attempts(attempts, len(steps_of_successes) / attempts, mean)
@@ -347,7 +351,7 @@ def print_row(r: dict[str, Any]) -> None:
     random_steps = r["random_mean_success_steps"]
     steps_to_90 = r["steps_to_90"] if reached else "not reached" if trained else "-"
     print(
-        f"{r['index']:>3} {r['subgoal']:<44}{pct(r['random_success']):>8}"
+        f"{r['index']:>3} {r['subgoal']:<44}{pct(r['random_success']):>8}"  # not a contract key
         f"{'-' if random_steps is None else f'{random_steps:.0f}':>8}"
         f"{steps_to_90:>13}"
         f"{r['attempts_to_90'] if reached else '-':>9}{pct(r['best_greedy']):>8}"
@@ -380,11 +384,8 @@ def main(args: Args) -> list[dict[str, Any]]:
     train_env, eval_env = make_env(args), make_env(args)
     starts = skill_starts(train_env, args.seed)
     eval_starts = skill_starts(eval_env, 10_000 + args.seed)  # its own sticky-action stream
-    chosen = (
-        range(len(starts))
-        if args.skills == "all"
-        else [int(s) for s in args.skills.split(",") if s.strip()]
-    )
+    wanted = args.skills.split(",")
+    chosen = range(len(starts)) if "all" in wanted else [int(k) for k in wanted]
     command = "python benchmarks/montezuma_skills.py " + " ".join(sys.argv[1:])
     version = source_version()
     records: list[dict[str, Any]] = []
@@ -394,7 +395,7 @@ def main(args: Args) -> list[dict[str, Any]]:
         rnd = random_success(eval_env, eval_starts[k], args.random_attempts, args.seed)
         record: dict[str, Any] = {
             "index": k,
-            "subgoal": start.subgoal,
+            "subgoal": start.subgoal,  # not a contract key: the record's field
             "route_step": start.step,
             "random_success": rnd.success,
             "random_attempts": rnd.attempts,
@@ -413,8 +414,8 @@ def main(args: Args) -> list[dict[str, Any]]:
         if not args.random_only:
             print_row(record)
     print(
-        f"{'':>3} {'subgoal':<44}{'random':>8}{'r.steps':>8}{'steps to 90':>13}"
-        f"{'attempts':>9}{'best':>8}{'steps':>9}"
+        f"{'':>3} {'subgoal':<44}"  # not a contract key: a column
+        f"{'random':>8}{'r.steps':>8}{'steps to 90':>13}{'attempts':>9}{'best':>8}{'steps':>9}"
     )
     for r in records:
         print_row(r)
@@ -425,12 +426,4 @@ def main(args: Args) -> list[dict[str, Any]]:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for f in fields(Args):
-        if isinstance(f.default, bool):
-            parser.add_argument(f"--{f.name.replace('_', '-')}", action="store_true")
-        else:
-            parser.add_argument(
-                f"--{f.name.replace('_', '-')}", type=type(f.default), default=f.default
-            )
-    main(Args(**vars(parser.parse_args())))
+    main(parse_args(Args, description=__doc__))

@@ -14,10 +14,11 @@ Run from the repository root: ``python benchmarks/publish_headline.py`` (about a
 
 from __future__ import annotations
 
-import argparse
+from dataclasses import dataclass
 from pathlib import Path
 
 from sb3_prl.publish import build_model_repo
+from sb3_prl.run.script_args import parse_args
 from sb3_prl.sources import ModelSource
 from sb3_prl.training import TrainConfig
 
@@ -56,11 +57,13 @@ CONFIG = TrainConfig(
 )
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=str(ROOT / "models/montezuma-prl-dqn"), help="folder")
-    parser.add_argument("--games", type=int, default=50, help="greedy games for results.json")
-    args = parser.parse_args()
+@dataclass
+class Args:
+    out: str = str(ROOT / "models/montezuma-prl-dqn")  # the Hub folder written
+    games: int = 50  # greedy games for results.json
+
+
+def main(args: Args) -> None:
     source = ModelSource(CONFIG, MODEL, "model zip")
     folder = build_model_repo(
         MODEL, "sb3-prl/montezuma-prl-dqn", args.out, n_games=args.games, source=source
@@ -69,4 +72,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(parse_args(Args, description=__doc__))

@@ -33,6 +33,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_prl.common.contract import Predictor
 from sb3_prl.envs.taxi import ENV_ID, make_taxi_base_env, make_taxi_prl_env
 from sb3_prl.evaluation import evaluate_games
+from sb3_prl.run.script_args import comma_list, parse_args
 
 PRL_DQN: dict[str, Any] = {
     "learning_rate": 1e-3,
@@ -62,12 +63,12 @@ FLAT_DQN: dict[str, Any] = {
 
 @dataclass
 class Args:
-    max_steps: int = 150_000
-    eval_every: int = 1_000
-    eval_games: int = 100
-    confirm: int = 3
-    seeds: str = "0"  # comma list: one run per method and seed
-    out: str = "benchmarks/results/taxi.json"
+    max_steps: int = 150_000  # a run's training budget in agent steps
+    eval_every: int = 1_000  # agent steps between two greedy evaluations
+    eval_games: int = 100  # greedy games per evaluation (seeds 0..n-1)
+    confirm: int = 3  # optimal evaluations in a row that end a run
+    seeds: str = comma_list("0", item=int)  # one run per method and seed
+    out: str = "benchmarks/results/taxi.json"  # the JSON records
 
 
 def optimal_return(state: int, env: gym.Env) -> float:
@@ -176,6 +177,4 @@ def main(args: Args) -> None:
 
 
 if __name__ == "__main__":
-    overrides = dict(arg.lstrip("-").split("=", 1) for arg in sys.argv[1:])
-    defaults = asdict(Args())
-    main(Args(**{k: type(defaults[k])(v) for k, v in overrides.items()}))
+    main(parse_args(Args, description=__doc__))

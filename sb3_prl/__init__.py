@@ -3,22 +3,16 @@
 A classical planner reads a PDDL domain, plans from the symbolic state of the env and
 hands the plan to a deep RL agent one subgoal at a time.
 
-Importing the package registers its gymnasium ids under the ``sb3_prl/`` namespace (as
-rl-zoo's ``--gym-packages sb3_prl`` expects), and imports nothing heavy itself: every
-public name is a lazy attribute, so ``import sb3_prl.planning`` needs neither gymnasium
-nor torch. The ids are registered as soon as gymnasium is imported too: at once if it
-already is, else right after ``import gymnasium``, in whichever order the two come.
+Importing the package registers its gymnasium ids under the ``sb3_prl/`` namespace, as
+Minigrid does (and as rl-zoo's ``--gym-packages sb3_prl`` expects): that imports
+gymnasium, and nothing heavier. Every public name is a lazy attribute, so ``import
+sb3_prl.planning`` loads neither torch nor SB3, and the planning room works where
+gymnasium is not installed at all (there is no registry to register in then).
 """
 
 from __future__ import annotations
 
 import importlib
-import importlib.abc
-import importlib.machinery
-import importlib.util
-import sys
-from collections.abc import Sequence
-from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
@@ -109,42 +103,10 @@ def __dir__() -> list[str]:
 
 
 # ---------------------------------------------------------------- id registration
-def _register_ids() -> None:
-    # sb3_prl.registration imports gymnasium alone: safe to run inside any import chain.
-    from sb3_prl.registration import register_envs
-
-    register_envs()
-
-
-class _RegisterAfterGymnasium(importlib.abc.MetaPathFinder):
-    """Registers the ids right after gymnasium's own ``__init__`` has run, then leaves
-    ``sys.meta_path``. Finds nothing itself: the normal finders load gymnasium."""
-
-    def find_spec(
-        self,
-        fullname: str,
-        path: Sequence[str] | None,
-        target: ModuleType | None = None,
-    ) -> importlib.machinery.ModuleSpec | None:
-        if fullname != "gymnasium":
-            return None
-        sys.meta_path.remove(self)
-        spec = importlib.util.find_spec("gymnasium")
-        if spec is None or spec.loader is None:
-            return spec
-        loader = spec.loader
-        exec_module = loader.exec_module
-
-        def exec_then_register(module: ModuleType) -> None:
-            exec_module(module)
-            del loader.exec_module  # back to the loader's own method
-            _register_ids()
-
-        loader.exec_module = exec_then_register  # type: ignore[method-assign]
-        return spec
-
-
-if "gymnasium" in sys.modules:
-    _register_ids()
-elif not any(isinstance(finder, _RegisterAfterGymnasium) for finder in sys.meta_path):
-    sys.meta_path.insert(0, _RegisterAfterGymnasium())
+try:  # sb3_prl.registration imports gymnasium alone; an env's module loads when it is made
+    from sb3_prl import registration
+except ModuleNotFoundError as error:  # no gymnasium: planning alone still works
+    if error.name != "gymnasium":
+        raise
+else:
+    registration.register_envs()

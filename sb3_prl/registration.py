@@ -1,8 +1,8 @@
 """The ``sb3_prl/`` gymnasium ids, registered in this one place (as in Minigrid).
 
 Entry points are strings, so registering imports nothing but gymnasium: ``import
-sb3_prl`` registers the ids (once gymnasium is imported, see :mod:`sb3_prl`), and
-``import sb3_prl.envs`` does too. Each env's module is imported when it is made.
+sb3_prl`` registers the ids (see :mod:`sb3_prl`), and ``import sb3_prl.envs`` does too.
+Each env's module is imported when it is made.
 """
 
 from __future__ import annotations

@@ -118,7 +118,8 @@ def test_one_normaliser_for_atoms_wrapper_subgoals_and_hdqn() -> None:
     assert obs["desired_goal"][env.facts.index("(at c1-4)")] == 1.0
     model = HDQN("HDQNPolicy", gym.make(ENV_ID), subgoals=["Move C1-5 c1-4", "PICKUP c1-1"])
     assert model.subgoal_names == ["(move c1-5 c1-4)", "(pickup c1-1)"]
-    model.record_subgoal_outcome("(pickup c1-1)", achieved=True)
+    goal = env.set_subgoal("PICKUP c1-1")["desired_goal"]
+    model.subgoal_exploration.record(goal, achieved=True, name="(pickup c1-1)")
     assert model.subgoal_success_rate("Pickup  C1-1") == 1.0
     with pytest.raises(ValueError, match="no ground action"):
         HDQN("HDQNPolicy", gym.make(ENV_ID), subgoals=["fly c1-5 c1-4"])
@@ -131,15 +132,44 @@ def _run(code: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_the_planning_layer_imports_neither_gymnasium_nor_torch() -> None:
+def test_the_planning_layer_imports_neither_torch_nor_sb3() -> None:
+    # gymnasium is loaded: ``import sb3_prl.planning`` runs sb3_prl/__init__.py, which
+    # registers the ids (as Minigrid's does); nothing heavier comes with it.
     result = _run(
         "import sys, sb3_prl.planning as p\n"
-        "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('gymnasium', 'torch',"
+        "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('torch',"
         " 'stable_baselines3', 'cv2'))\n"
         "print(heavy, p.GroundedTask.__name__)"
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.split() == ["[]", "GroundedTask"]
+
+
+def test_the_planning_layer_plans_where_gymnasium_is_not_installed() -> None:
+    result = _run(
+        "import sys\n"
+        "sys.modules['gymnasium'] = None  # as if it were not installed\n"
+        "import sb3_prl.planning as p\n"
+        "from sb3_prl.planning.domains import domain_files\n"
+        "task = p.GroundedTask(*domain_files('keydoor'))\n"
+        "plan = p.PyperplanPlanner().solve(task, task.default_state)\n"
+        "loaded = {name.split('.')[0] for name, module in sys.modules.items() if module}\n"
+        "print(len(plan) > 0, 'gymnasium' in loaded)"
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["True", "False"]
+
+
+def test_import_sb3_prl_registers_the_ids_itself_with_no_import_hook() -> None:
+    result = _run(
+        "import sys\n"
+        "finders = list(sys.meta_path)\n"
+        "import sb3_prl\n"
+        "gym = sys.modules.get('gymnasium')\n"
+        "print(sys.meta_path == finders, gym is not None and 'sb3_prl/KeyDoor-v0' in gym.registry)"
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["True", "True"]
 
 
 @pytest.mark.parametrize(

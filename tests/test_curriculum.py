@@ -78,8 +78,10 @@ def test_unmastered_subgoals_weigh_more_than_mastered_ones() -> None:
     env.reset(seed=0)
     env.archive["(mastered)"] = []
     env.archive["(hard)"] = []
-    env.outcomes["(mastered)"].extend([True] * 4)
-    env.outcomes["(hard)"].extend([True, False, False, False])
+    for achieved in [True] * 4:
+        env.statistics.record("(mastered)", achieved)
+    for achieved in [True, False, False, False]:
+        env.statistics.record("(hard)", achieved)
     weights = env.weights()
     assert weights["(mastered)"] == pytest.approx(0.1)  # the rehearsal floor
     assert weights["(hard)"] == pytest.approx(0.75)

@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import base64
+import json
+import pickle
+import zipfile
+from pathlib import Path
+
 import numpy as np
 import pytest
 from stable_baselines3 import DQN
@@ -11,6 +17,7 @@ from sb3_prl.dqn import PRLDQN
 from sb3_prl.envs.keydoor import KeyDoorEnv, make_keydoor_prl_env
 from sb3_prl.exploration import SubgoalExploration
 
+HEADLINE_ZIP = Path(__file__).resolve().parents[1] / "models" / "montezuma-prl-dqn" / "model.zip"
 ROPE = np.array([1.0, -1.0, 0.0], dtype=np.float32)
 DOOR = np.array([0.0, 1.0, 0.0], dtype=np.float32)
 
@@ -43,7 +50,13 @@ def test_half_success_halves_epsilon_before_annealing_does() -> None:
         exploration.record(ROPE, achieved, "(move start-platform rope)")
     assert exploration.epsilon(ROPE) == pytest.approx(0.5)
     summary = exploration.summary()["(move start-platform rope)"]
-    assert summary == {"attempts": 10, "recent_success": 0.5, "epsilon": 0.5}
+    assert summary == {
+        "attempts": 10,
+        "successes": 5,
+        "success_rate": 0.5,
+        "recent_success": 0.5,
+        "epsilon": 0.5,
+    }
 
 
 @pytest.mark.parametrize(
@@ -134,3 +147,18 @@ def test_annealing_by_successes_keeps_a_skill_that_never_succeeds_exploring() ->
     for achieved in [True, False] * 50:  # 50 successes: half annealed, half succeeding
         by_successes.record(ROPE, achieved)
     assert by_successes.epsilon(ROPE) == pytest.approx(0.5)
+
+
+def test_an_exploration_saved_before_subgoal_statistics_loads_with_its_counts() -> None:
+    # The published headline model pickled its SubgoalExploration with the old _Stats.
+    with zipfile.ZipFile(HEADLINE_ZIP) as archive:
+        entry = json.loads(archive.read("data"))["subgoal_exploration"][":serialized:"]
+    exploration = pickle.loads(base64.b64decode(entry))  # a file of this repo: trusted
+    statistics = exploration.statistics
+    assert statistics.window == exploration.window == 100 and len(statistics) > 10
+    key = next(iter(statistics))
+    kept = statistics.records[key]
+    assert 0 < kept.successes <= kept.attempts and 0 < len(kept.recent) <= 100
+    summary = exploration.summary()[exploration.names[key]]
+    assert summary["attempts"] == kept.attempts
+    assert exploration.epsilon(np.frombuffer(key, dtype=np.float32)) == summary["epsilon"]

@@ -22,6 +22,7 @@ from stable_baselines3.dqn import MultiInputPolicy
 import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
 from sb3_prl.envs import keydoor_atoms
 from sb3_prl.evaluation import evaluate_games
+from sb3_prl.exploration import SubgoalExploration
 from sb3_prl.hdqn import HDQN, HDQNPolicy
 from sb3_prl.hdqn.policies import subgoal_head_weights
 from sb3_prl.training import KEYDOOR_DQN
@@ -143,8 +144,8 @@ def test_hdqn_trains_in_both_meta_modes(trained: HDQN) -> None:
     assert isinstance(trained.policy, HDQNPolicy)
     assert HDQN.policy_aliases["MultiInputPolicy"] is HDQNPolicy  # sb3-contrib's convention
     assert trained.method == {"planner": "sorl-style", "learned": "h-dqn"}[trained.meta]
-    assert trained.meta_replay_buffer.size() > 500  # one transition per controller episode
-    assert trained.subgoal_outcomes  # attempts were counted per subgoal
+    assert trained.meta_controller.replay_buffer.size() > 500  # one per controller episode
+    assert trained.subgoal_exploration.summary()  # attempts were counted per subgoal
     if trained.meta == "planner":  # the planner proposes, so the controller is all to learn
         evaluation = evaluate_games(trained, gym.make(ENV_ID), n_games=20, seed=100)
         assert evaluation.success_rate >= 0.8
@@ -170,7 +171,8 @@ def test_hdqn_replay_buffers_save_and_load_with_the_meta_one(trained: HDQN, tmp_
     fresh = HDQN("HDQNPolicy", gym.make(ENV_ID), meta=trained.meta)
     fresh.load_replay_buffer(tmp_path / "buffer.pkl")
     assert fresh.replay_buffer.size() == trained.replay_buffer.size()
-    assert fresh.meta_replay_buffer.size() == trained.meta_replay_buffer.size()
+    meta_size = trained.meta_controller.replay_buffer.size()
+    assert fresh.meta_controller.replay_buffer.size() == meta_size
 
 
 def test_greedy_predictions_are_the_argmax_of_the_q_networks(trained: HDQN) -> None:
@@ -185,9 +187,12 @@ def test_greedy_predictions_are_the_argmax_of_the_q_networks(trained: HDQN) -> N
         allowed = np.array(
             [task.action_by_name[name].applicable(state) for name in trained.subgoal_names]
         )
-        meta_obs = {key: obs[key] for key in ("observation", "achieved_goal")}
+        everything = np.ones(len(trained.subgoal_names), dtype=np.float32)
+        meta_obs = {"observation": obs["observation"], "achieved_goal": obs["achieved_goal"]}
+        meta_obs["subgoal_mask"] = everything  # the meta Q-network masks its own values
         with th.no_grad():
-            meta_q = trained.meta_q_net(trained.meta_policy.obs_to_tensor(meta_obs)[0]).numpy()[0]
+            meta_q = trained.meta_policy.q_net(trained.meta_policy.obs_to_tensor(meta_obs)[0])
+        meta_q = meta_q.numpy()[0]
         expected = int(np.where(allowed, meta_q, -np.inf).argmax())
         if trained.meta == "planner":  # no mask by default: all subgoals
             expected = int(meta_q.argmax())
@@ -239,7 +244,7 @@ def test_meta_transitions_hold_the_state_at_the_choice_and_at_the_episode_end() 
             expected.append((start, info["subgoal"], total, end, game_ended, info))
             start, total = None, 0.0
 
-    buffer = model.meta_replay_buffer
+    buffer = model.meta_controller.replay_buffer
     task = env.get_wrapper_attr("task")
     encode_subgoal = env.get_wrapper_attr("encode_subgoal")
     assert buffer.size() == len(expected) > 100
@@ -271,36 +276,48 @@ def test_meta_transitions_hold_the_state_at_the_choice_and_at_the_episode_end() 
     assert games_ended >= 5
 
 
-def test_exploration_per_subgoal_decreases_as_the_subgoal_succeeds() -> None:
-    model = HDQN("HDQNPolicy", gym.make(ENV_ID), exploration_final_eps=0.05)
+def test_by_default_each_subgoal_explores_by_h_dqns_rule() -> None:
+    env = gym.make(ENV_ID)
+    model = HDQN("HDQNPolicy", env, exploration_final_eps=0.05, subgoal_success_window=10)
+    exploration = model.subgoal_exploration  # PRLDQN's schedule, with h-DQN's rule
     subgoal = model.subgoal_names[0]
-    assert model.subgoal_exploration_rate(subgoal) == 1.0  # no attempt yet
+    env.reset(seed=0)
+    goal = env.get_wrapper_attr("set_subgoal")(subgoal)["desired_goal"]
+    assert model.subgoal_exploration_rate(subgoal) == exploration.epsilon(goal) == 1.0
     rates = []
-    model.record_subgoal_outcome(subgoal, achieved=False)
-    for _ in range(10):
-        model.record_subgoal_outcome(subgoal, achieved=True)
+    exploration.record(goal, False, subgoal)
+    for _ in range(9):
+        exploration.record(goal, True, subgoal)
         rates.append(model.subgoal_exploration_rate(subgoal))
     assert all(later <= earlier for earlier, later in itertools.pairwise(rates))
-    assert rates[0] == pytest.approx(0.5) and rates[-1] == pytest.approx(1 / 11)
-    model.subgoal_outcomes[subgoal].clear()
-    for _ in range(5):
-        model.record_subgoal_outcome(subgoal, achieved=True)
-    assert model.subgoal_exploration_rate(subgoal) == 0.05  # floored at exploration_final_eps
+    assert rates[0] == pytest.approx(0.5) and rates[-1] == pytest.approx(0.1)  # 1 - 9/10
+    exploration.record(goal, True, subgoal)  # the failure leaves the window of 10
+    assert exploration.epsilon(goal) == 0.05  # floored at exploration_final_eps
+    assert model.subgoal_success_rate(subgoal) == 1.0
     assert model.subgoal_exploration_rate(model.subgoal_names[1]) == 1.0  # others untouched
+    hard = model.subgoal_names[1]
+    hard_goal = env.get_wrapper_attr("set_subgoal")(hard)["desired_goal"]
+    for _ in range(1_000):  # never reached: h-DQN's rule never anneals it (PRLDQN's would)
+        exploration.record(hard_goal, False, hard)
+    assert model.subgoal_exploration_rate(hard) == 1.0
 
 
 class CountOutcomes(BaseCallback):
-    """Every attempt's outcome per subgoal, read from the infos: the truth to compare with."""
+    """Every attempt's outcome per desired goal, read from the infos: the truth to compare
+    with (callbacks run before SB3 stores a step, so _last_obs holds the attempt's goal)."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.outcomes: dict[str, list[bool]] = {}
+        self.outcomes: dict[bytes, list[bool]] = {}
+        self.goals: dict[bytes, np.ndarray] = {}
 
     def _on_step(self) -> bool:
-        for info in self.locals["infos"]:
+        goals = self.model._last_obs["desired_goal"]
+        for goal, info in zip(goals, self.locals["infos"], strict=True):
             if info["subgoal_outcome"] in ("achieved", "deviated", "timeout"):
-                achieved = info["subgoal_outcome"] == "achieved"
-                self.outcomes.setdefault(info["subgoal"], []).append(achieved)
+                key = SubgoalExploration.key(goal)
+                self.goals[key] = np.array(goal)
+                self.outcomes.setdefault(key, []).append(info["subgoal_outcome"] == "achieved")
         return True
 
 
@@ -315,12 +332,13 @@ def test_each_subgoal_explores_by_its_own_recent_success() -> None:
     )
     counted = CountOutcomes()
     model.learn(1_500, callback=counted)
-    assert set(model.subgoal_outcomes) == set(counted.outcomes)
+    statistics = model.subgoal_exploration.statistics
+    assert set(statistics) == set(counted.outcomes)
     mastered = failing = 0
-    for name, outcomes in counted.outcomes.items():
+    for key, outcomes in counted.outcomes.items():
         recent = outcomes[-window:]
-        assert list(model.subgoal_outcomes[name]) == recent  # each attempt, to its subgoal
-        eps = model.subgoal_exploration_rate(name)
+        assert list(statistics.records[key].recent) == recent  # each attempt, to its goal
+        eps = model.subgoal_exploration.epsilon(counted.goals[key])
         if all(recent):  # mastered: the floor
             mastered += 1
             assert eps == model.exploration_final_eps
@@ -340,7 +358,7 @@ def test_hdqn_chooses_among_the_subgoals_given_and_only_applicable_ones() -> Non
     recorder = RecordSteps()
     model.learn(300, callback=recorder)
     task = env.get_wrapper_attr("task")
-    buffer = model.meta_replay_buffer
+    buffer = model.meta_controller.replay_buffer
     assert buffer.size() > 10
     for row in range(buffer.size()):
         start = buffer.observations["achieved_goal"][row, 0]
@@ -359,7 +377,7 @@ def test_hdqn_runs_several_envs() -> None:
     # SB3's own flat policy works as the controller too
     model = HDQN(MultiInputPolicy, vec_env, **keydoor_hyperparams(learning_starts=100))
     model.learn(600)
-    assert model.meta_replay_buffer.size() > 100
+    assert model.meta_controller.replay_buffer.size() > 100
 
 
 def test_hdqn_refuses_bad_arguments() -> None:
@@ -381,10 +399,11 @@ def test_hdqn_refuses_bad_arguments() -> None:
         HDQN("HDQNPolicy", gym.make(ENV_ID, reward_mode="both"))
 
 
-def test_the_meta_controller_learns_which_subgoal_pays() -> None:
-    """A meta update, fast: from one state, subgoal 1 has always paid 1 and subgoal 0
-    nothing; after some meta gradient steps the greedy choice is subgoal 1, and a masked
-    subgoal is never chosen whatever its value."""
+def test_the_meta_controller_learns_which_subgoal_pays_among_those_allowed() -> None:
+    """SB3's DQN update of the meta-controller, fast. From one state, subgoal 1 pays 1 and
+    ends the game; subgoal 0 pays nothing and comes back to that state, where only
+    subgoal 0 is allowed next. So Q(s, 1) = 1 and Q(s, 0) = 0: the TD target maximises
+    over the allowed subgoals (unmasked, Q(s, 0) would be gamma * Q(s, 1) = 0.9)."""
     env = gym.make(ENV_ID)
     model = HDQN(
         "HDQNPolicy",
@@ -394,32 +413,41 @@ def test_the_meta_controller_learns_which_subgoal_pays() -> None:
         meta_learning_rate=1e-2,
         meta_batch_size=16,
         meta_learning_starts=0,
+        meta_gamma=0.9,
+        meta_target_update_interval=1,
         **keydoor_hyperparams(),
     )
     model.set_logger(configure(None, [""]))
+    meta = model.meta_controller  # a DQN over subgoals, fed by HDQN
     obs, _ = env.reset(seed=0)
-    start = {key: obs[key][None] for key in ("observation", "achieved_goal")}
-    terminal = np.ones((1, 2), dtype=np.float32)
+    state = {key: obs[key][None] for key in ("observation", "achieved_goal")}
+    both, only_0 = np.ones((1, 2), dtype=np.float32), np.array([[1.0, 0.0]], dtype=np.float32)
     for step in range(64):
         choice = step % 2
-        model.meta_replay_buffer.add(
-            {**start, "subgoal_mask": terminal},
-            {**start, "subgoal_mask": terminal},
+        meta.replay_buffer.add(
+            {**state, "subgoal_mask": both},
+            {**state, "subgoal_mask": only_0},
             np.array([[choice]]),
             np.array([float(choice)], dtype=np.float32),
-            np.array([True]),
+            np.array([choice == 1]),
             [{}],
         )
-    meta_obs = {key: value[0] for key, value in start.items()}
-    with th.no_grad():
-        before = model.meta_q_net(model.meta_policy.obs_to_tensor(meta_obs)[0]).numpy()[0]
-    model._train_meta(300)
-    with th.no_grad():
-        after = model.meta_q_net(model.meta_policy.obs_to_tensor(meta_obs)[0]).numpy()[0]
+
+    def values() -> np.ndarray:
+        meta_obs = {**{key: value[0] for key, value in state.items()}, "subgoal_mask": both[0]}
+        with th.no_grad():
+            return meta.q_net(meta.policy.obs_to_tensor(meta_obs)[0]).numpy()[0]
+
+    before = values()
+    for _ in range(30):
+        meta.train_meta(20, 1.0, model.logger)  # SB3's DQN.train, logged as HDQN's meta/*
+        meta.step(1.0, 1, model.logger)  # and its _on_step: the target network follows
+    after = values()
     assert after[1] == pytest.approx(1.0, abs=0.1) and after[0] == pytest.approx(0.0, abs=0.1)
     assert not (before[1] - before[0] > 0.5)  # it was not so before learning
-    everything = np.ones(2, dtype=bool)
-    assert int(model.predict_subgoal(obs, everything)) == 1
+    logged = model.logger.name_to_value
+    assert "meta/loss" in logged and "train/loss" not in logged  # the controller's is its own
+    assert int(model.predict_subgoal(obs, np.ones(2, dtype=bool))) == 1
     assert int(model.predict_subgoal(obs, np.array([True, False]))) == 0  # masked out
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import json
+import subprocess
 import sys
 from collections import deque
 from pathlib import Path
@@ -52,8 +53,13 @@ from sb3_prl.envs.minigrid_keycorridor import (
 from sb3_prl.envs.minigrid_unlockpickup import make_unlockpickup_prl_env
 from sb3_prl.hdqn import HDQN
 from sb3_prl.planning import GroundedTask, make_planner
+from sb3_prl.run import generalize as study
+from sb3_prl.run.generalize_methods import train_method
+from sb3_prl.run.generalize_records import format_table, write_results
+from sb3_prl.run.generalize_setup import ENV_MAKERS, GeneralizeConfig, parse_seed_range
 from sb3_prl.wrapper import PlannerGuidedWrapper
 
+ROOT = Path(__file__).resolve().parents[1]
 PRL_IDS = [
     ("sb3_prl/MiniGrid-DoorKey-PRL-v0", {"size": 5}),
     ("sb3_prl/MiniGrid-UnlockPickup-PRL-v0", {}),
@@ -478,27 +484,7 @@ def test_task_cache_is_bounded() -> None:
 
 
 # ---------------------------------------------------------------- the study
-def benchmark_module(script: str) -> ModuleType:
-    """A script of benchmarks/ (the checkout's, not the package's), loaded once by path."""
-    name = f"{Path(script).stem}_benchmark"
-    if name not in sys.modules:
-        from sb3_prl.cli import benchmark_script
-
-        spec = importlib.util.spec_from_file_location(name, benchmark_script(script))
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module  # dataclasses look their module up
-        spec.loader.exec_module(module)
-    return sys.modules[name]
-
-
-def generalize_benchmark() -> ModuleType:
-    """benchmarks/generalize.py, the experiment."""
-    return benchmark_module("generalize.py")
-
-
 def test_seed_ranges_are_inclusive_on_the_command_line() -> None:
-    parse_seed_range = generalize_benchmark().parse_seed_range
     assert parse_seed_range("1000-1099") == (1000, 1100)
     assert parse_seed_range("7") == (7, 8)
     with pytest.raises(ValueError, match="ends before it starts"):
@@ -529,21 +515,20 @@ class NeverMoves:
 def test_the_study_scores_an_oracle_at_one_and_a_still_agent_at_zero(
     tmp_path: Any, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    study = generalize_benchmark()
     envs: list[gym.Env] = []
-    for method, make in list(study.ENV_MAKERS.items()):
+    for method, make in list(ENV_MAKERS.items()):
 
         def keep(size: int, config: Any, seeds: Any, make: Any = make) -> gym.Env:
             envs.append(make(size, config, seeds))
             return envs[-1]
 
-        monkeypatch.setitem(study.ENV_MAKERS, method, keep)
+        monkeypatch.setitem(ENV_MAKERS, method, keep)
     oracle = Oracle(envs)
     models = {"prl-dqn": oracle, "hdqn": oracle, "dqn": NeverMoves()}
     monkeypatch.setattr(
         study, "train_method", lambda method, config, progress=None: (models[method], 0.0)
     )
-    config = study.GeneralizeConfig(
+    config = GeneralizeConfig(
         test_sizes=(5, 8),
         test_seeds=(1000, 1003),
         epsilon=0.0,
@@ -598,7 +583,7 @@ def test_generalize_smoke_run_writes_records_table_and_plot(tmp_path: Any, capsy
     assert printed.count("  200 steps, ") == 3  # progress: the last of 20 lines, per method
     assert records[0]["train_curve"][-1]["steps"] == 200  # the curve, kept in the record
     assert len(records[0]["train_curve"]) == 20
-    assert generalize_benchmark().format_table(records).count("\n") == 3
+    assert format_table(records).count("\n") == 3
 
 
 @pytest.mark.parametrize(
@@ -619,7 +604,7 @@ def test_the_study_runs_on_the_other_families_and_keeps_earlier_records(
     for seed in ("0", "1"):  # a second training seed adds records, the first stay
         args = ["--env", env, "--steps", "100", "--methods", "prl-dqn", *variants]
         args += ["--train-seeds", "0-1", "--test-seeds", "1000", "--seed", seed]
-        assert generalize_benchmark().main([*args, "--out", str(out), "--no-plot"]) == 0
+        assert study.main([*args, "--out", str(out), "--no-plot"]) == 0
     records = json.loads(out.read_text())
     assert [(r["seed"], r["test_set"]) for r in records] == [
         (seed, test) for seed in (0, 1) for test in test_sets
@@ -630,9 +615,8 @@ def test_the_study_runs_on_the_other_families_and_keeps_earlier_records(
 
 
 def test_set_overrides_a_hyperparameter_and_keeps_a_record_per_value(tmp_path: Any) -> None:
-    study = generalize_benchmark()
-    config = study.GeneralizeConfig(steps=50, overrides={"exploration_fraction": 0.7})
-    model, _ = study.train_method("dqn", dataclasses.replace(config, train_seeds=(0, 2)))
+    config = GeneralizeConfig(steps=50, overrides={"exploration_fraction": 0.7})
+    model, _ = train_method("dqn", dataclasses.replace(config, train_seeds=(0, 2)))
     assert model.exploration_fraction == 0.7
     out = tmp_path / "generalization.json"
     base = ["--steps", "50", "--methods", "dqn", "--train-seeds", "0-1", "--test-sizes", "5"]
@@ -655,26 +639,55 @@ def test_set_overrides_a_hyperparameter_and_keeps_a_record_per_value(tmp_path: A
 def test_the_random_row_trains_nothing_and_wins_some_5x5_games_by_chance(tmp_path: Any) -> None:
     out = tmp_path / "generalization.json"
     args = ["--methods", "random", "--test-sizes", "5", "--test-seeds", "1000-1039"]
-    assert generalize_benchmark().main([*args, "--out", str(out), "--no-plot"]) == 0
+    assert study.main([*args, "--out", str(out), "--no-plot"]) == 0
     (record,) = json.loads(out.read_text())
     assert record["steps"] == 0 and record["gamma"] is None
     assert 0.0 < record["success_rate"] < 0.5  # the floor under the trained rows
 
 
+RANDOM_ROW = ["--methods", "random", "--test-sizes", "5", "--test-seeds", "1000", "--no-plot"]
+
+
+def test_sb3_prl_generalize_runs_the_package_study_and_no_benchmark_file(tmp_path: Any) -> None:
+    out = tmp_path / "generalization.json"
+    assert main(["generalize", *RANDOM_ROW, "--out", str(out)]) == 0
+    loaded = {getattr(module, "__file__", None) for module in list(sys.modules.values())}
+    assert str(ROOT / "benchmarks" / "generalize.py") not in loaded
+    (record,) = json.loads(out.read_text())
+    assert record["command"].startswith("sb3-prl generalize --env doorkey")
+
+
+def test_the_benchmark_script_runs_the_same_study(tmp_path: Any) -> None:
+    out = tmp_path / "generalization.json"
+    script = [sys.executable, "benchmarks/generalize.py", *RANDOM_ROW, "--out", str(out)]
+    result = subprocess.run(script, capture_output=True, text=True, cwd=ROOT, check=False)
+    assert result.returncode == 0, result.stderr
+    (record,) = json.loads(out.read_text())
+    assert record["command"].startswith("python benchmarks/generalize.py --env doorkey")
+
+
 def test_records_of_methods_this_version_lacks_are_kept(tmp_path: Any) -> None:
     # A file written by another version may hold methods this one does not know.
-    study = generalize_benchmark()
     out = tmp_path / "generalization.json"
     theirs = {"method": "someone-elses", "env": "MiniGrid-DoorKey", "test_set": "x"}
     out.write_text(json.dumps([theirs]))
     ours = {"method": "dqn", "env": "MiniGrid-DoorKey", "test_set": "x", "gamma": 0.99}
-    study.write_results([ours], study.GeneralizeConfig(out=str(out), plot=None))
+    write_results([ours], GeneralizeConfig(out=str(out), plot=None))
     assert json.loads(out.read_text()) == [theirs, ours]
 
 
 def doorkey_loops_benchmark() -> ModuleType:
-    """benchmarks/doorkey_loops.py, the loop finder."""
-    return benchmark_module("doorkey_loops.py")
+    """benchmarks/doorkey_loops.py, the loop finder: a script (its own analysis, no library
+    code), loaded once by path from the checkout."""
+    name = "doorkey_loops_benchmark"
+    if name not in sys.modules:
+        path = ROOT / "benchmarks" / "doorkey_loops.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
 
 
 class TurnsBackAndForth:
@@ -697,10 +710,10 @@ class PlaysPerfectly:
 def test_the_loop_finder_names_the_cycle_a_greedy_policy_is_stuck_in() -> None:
     loops = doorkey_loops_benchmark()
     env = make_doorkey_prl_env(5)
-    spin = loops.play(NeverMoves(), env, seed=1000, limit=250)
+    spin = loops.play(NeverMoves(), env, seed=1000)
     assert not spin["success"] and spin["loop"]["cycle"] == "spin"
     assert spin["loop"]["length"] == 4  # four left turns: back where it began
-    back = loops.play(TurnsBackAndForth(), env, seed=1000, limit=250)
+    back = loops.play(TurnsBackAndForth(), env, seed=1000)
     assert back["loop"]["cycle"] == "left,right" and back["loop"]["length"] == 2
-    won = loops.play(PlaysPerfectly(env), env, seed=1000, limit=250)
+    won = loops.play(PlaysPerfectly(env), env, seed=1000)
     assert won == {"seed": 1000, "success": True, "loop": None}

@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import sys
+from dataclasses import asdict
 from pathlib import Path
 from types import ModuleType, SimpleNamespace
 from typing import Any
@@ -81,3 +82,32 @@ def test_the_record_is_written_even_when_saving_the_model_fails(
     record = json.loads((tmp_path / "prl-dqn_standard_s0.json").read_text())
     assert record["eval_success"] == 0.5 and record["episodes"] == 2
     assert record["settings"]["out_dir"] == str(tmp_path)  # outside the checkout: as given
+
+
+def test_the_documented_command_line_keeps_its_meaning_and_its_record_keys(
+    montezuma: ModuleType,
+) -> None:
+    """The README's command, as the long background runs were started with it."""
+    from sb3_prl.run.script_args import parse_args
+
+    command = (
+        "--methods prl-eps --protocols standard --timeout-terminates --n-steps 3 --gamma 0.95 "
+        "--variant tt+nstep3+ledges+g95 --steps 1000000 --seeds 1"
+    )
+    args = parse_args(montezuma.Args, command.split())
+    assert args == montezuma.Args(
+        methods="prl-eps",
+        protocols="standard",
+        timeout_terminates=True,
+        n_steps=3,
+        gamma=0.95,
+        variant="tt+nstep3+ledges+g95",
+        steps=1_000_000,
+        seeds="1",
+    )
+    stored = ROOT / "benchmarks/results/montezuma/prl-eps+tt+nstep3+ledges+g95_curriculum_s1.json"
+    settings = json.loads(stored.read_text())["settings"]
+    assert montezuma.portable(asdict(args)).keys() == settings.keys()  # the record's keys
+    assert {k: type(v) for k, v in asdict(args).items()} == {
+        k: type(v) for k, v in settings.items()
+    }  # and their types: a comma list stays the string typed

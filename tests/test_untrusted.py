@@ -120,7 +120,7 @@ def test_a_planner_command_in_a_config_is_refused(
     ("payload", "named"),
     [
         (runstring, "numpy.testing._private.utils.runstring"),
-        (plot_learning_curve, "sb3_prl.training.plot_learning_curve"),
+        (plot_learning_curve, "sb3_prl.run.training.plot_learning_curve"),
     ],
 )
 def test_a_pickled_function_is_refused_even_from_an_allowed_library(

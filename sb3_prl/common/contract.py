@@ -33,9 +33,13 @@ True
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from enum import Enum
-from typing import Any, Final, Protocol, TypedDict, runtime_checkable
+from typing import TYPE_CHECKING, Any, Final, Protocol, TypedDict, runtime_checkable
+
+if TYPE_CHECKING:  # for annotations only: the contract imports neither at run time
+    import gymnasium as gym
+    import numpy as np
 
 # ------------------------------------------------------------------ info keys
 EXTRINSIC_REWARD: Final = "extrinsic_reward"
@@ -52,6 +56,22 @@ GAME_EPISODE: Final = "game_episode"
 # Only with PlannerGuidedWrapper(hindsight=True), on a deviation that was another valid step.
 HINDSIGHT_GOALS: Final = "hindsight_goals"
 HINDSIGHT_REWARDS: Final = "hindsight_rewards"
+INFO_KEYS: Final = (
+    EXTRINSIC_REWARD,
+    SUBGOAL,
+    SUBGOAL_OUTCOME,
+    SUBGOAL_ACHIEVED,
+    DEVIATION,
+    SUBGOAL_TIMEOUT,
+    SUBGOAL_STEPS,
+    IS_SUCCESS,
+    PLAN,
+    PLAN_STATUS,
+    GAME_EPISODE,
+    HINDSIGHT_GOALS,
+    HINDSIGHT_REWARDS,
+)
+"""Every key a PRL env may write into ``info``."""
 
 # ------------------------------------------------------------------ observation keys
 OBSERVATION: Final = "observation"
@@ -114,8 +134,14 @@ class GameEpisode(_GameEpisodeExtras):
 class Predictor(Protocol):
     """Anything that acts: an SB3 model, or a policy wrapped around one."""
 
-    def predict(self, observation: Any, *, deterministic: bool = ...) -> tuple[Any, Any]:
-        """An action (or a batch) for ``observation``, and a recurrent state."""
+    def predict(
+        self, observation: np.ndarray | dict[str, np.ndarray], *, deterministic: bool = ...
+    ) -> tuple[Any, tuple[np.ndarray, ...] | None]:
+        """An action (or a batch) for ``observation``, and a recurrent state (or None).
+
+        The action is the env's own kind (SB3 answers an ndarray, a scripted player an
+        int), so it is not narrowed here.
+        """
         ...
 
 
@@ -127,9 +153,57 @@ class SubgoalChooser(Protocol):
     """
 
     def choose_subgoal(
-        self, env: Any, observation: dict[str, Any], deterministic: bool = True
-    ) -> tuple[dict[str, Any], str]:
+        self, env: gym.Env, observation: dict[str, np.ndarray], deterministic: bool = True
+    ) -> tuple[dict[str, np.ndarray], str]:
         """Set the subgoal of ``env``; return the observation with it, and its name."""
+        ...
+
+
+class GroundActionView(Protocol):
+    """A ground action as an algorithm reads it (a :class:`~sb3_prl.planning.GroundAction`)."""
+
+    @property
+    def name(self) -> str:
+        """E.g. ``(pickup c1-2)``: what ``info["subgoal"]`` says while it is the subgoal."""
+        ...
+
+    @property
+    def preconditions(self) -> frozenset[str]:
+        """The fluent facts that must hold for the action to apply."""
+        ...
+
+
+class TaskView(Protocol):
+    """The task a PRL env plans on, as an algorithm reads it (a
+    :class:`~sb3_prl.planning.GroundedTask`)."""
+
+    @property
+    def facts(self) -> tuple[str, ...]:
+        """The grounded fluent facts, in the goal encoding's slot order."""
+        ...
+
+    @property
+    def fact_index(self) -> Mapping[str, int]:
+        """Each fact's slot."""
+        ...
+
+    @property
+    def actions(self) -> Sequence[GroundActionView]:
+        """Every ground action, sorted by name."""
+        ...
+
+    def find_action(self, name: str) -> GroundActionView | None:
+        """The action called ``name``, in any case and spacing, or None."""
+        ...
+
+
+class SubgoalView(Protocol):
+    """The subgoal being attempted, as an algorithm reads it (a
+    :class:`~sb3_prl.planning.subgoals.Subgoal`)."""
+
+    @property
+    def name(self) -> str:
+        """``info["subgoal"]``: its action's name, or ``(goal)`` for the planning goal."""
         ...
 
 
@@ -138,12 +212,20 @@ class SubgoalEnv(Protocol):
     """What an algorithm may read or call on a PRL env, also through a VecEnv's
     ``get_attr``/``env_method`` (the names in :data:`SUBGOAL_ENV_MEMBERS`)."""
 
-    task: Any  # the GroundedTask being planned on
-    subgoal: Any  # the current Subgoal (its .name is info["subgoal"])
     end_on_subgoal: bool
     reward_mode: str
 
-    def set_subgoal(self, subgoal: Any) -> dict[str, Any]:
+    @property
+    def task(self) -> TaskView:
+        """The task being planned on (it changes with the layout, under a ``problem_fn``)."""
+        ...
+
+    @property
+    def subgoal(self) -> SubgoalView:
+        """The current subgoal (its ``name`` is ``info["subgoal"]``)."""
+        ...
+
+    def set_subgoal(self, subgoal: str) -> dict[str, np.ndarray]:
         """Replace the planner's subgoal right after ``reset()``; the new observation."""
         ...
 

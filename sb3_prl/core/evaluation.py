@@ -5,14 +5,18 @@ often the *game* is won and what it scores. A game ends where the wrapper report
 ``game_episode`` in info (a real end of the base env, or the planning goal reached).
 
 :func:`evaluate_games` is the package's one game loop: ``sb3-prl train``, ``evaluate``
-and ``publish`` and the benchmarks all play their games with it.
+and ``publish`` and the benchmarks all play their games with it. Two variants of the
+protocol are arguments of it, not loops of their own: ε-greedy play (``epsilon``, the
+evaluation policy of DQN since Mnih et al., 2015, reported beside the greedy one) and
+games that begin at a snapshot (``start``, e.g. Montezuma right after a death with the
+key held), each still counted from a real reset.
 """
 
 from __future__ import annotations
 
-from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -20,7 +24,11 @@ from tqdm.auto import tqdm
 
 from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import Predictor, SubgoalChooser, SubgoalOutcome, attempt_outcome
+from sb3_prl.common.statistics import SubgoalStatistics
 from sb3_prl.core.wrapper import find_prl_wrapper
+
+if TYPE_CHECKING:
+    from sb3_prl.core.wrapper import PlannerGuidedWrapper, PRLState
 
 
 def subgoal_group(name: str, group: str = "action") -> str:
@@ -48,6 +56,8 @@ class GameEvaluation:
         attempts that reached it.
     :param subgoal_attempts: per subgoal, its attempts.
     :param rewards: every game's extrinsic return, in order.
+    :param lengths: every game's length, in order (a won game's: its steps to the goal).
+    :param successes: whether each game was won, in order.
     """
 
     n_games: int
@@ -58,6 +68,8 @@ class GameEvaluation:
     subgoal_success: dict[str, float] = field(default_factory=dict)
     subgoal_attempts: dict[str, int] = field(default_factory=dict)
     rewards: list[float] = field(default_factory=list)
+    lengths: list[int] = field(default_factory=list)
+    successes: list[bool] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as a plain dict (results.json)."""
@@ -75,6 +87,9 @@ def evaluate_games(
     frames: list[np.ndarray] | None = None,
     frame_games: int | None = None,
     meta: SubgoalChooser | None = None,
+    epsilon: float = 0.0,
+    epsilon_seed: int | None = None,
+    start: PRLState | None = None,
 ) -> GameEvaluation:
     """Play ``n_games`` whole games with ``model`` and report rewards and success.
 
@@ -93,22 +108,40 @@ def evaluate_games(
     :param meta: the meta-controller that chooses every subgoal after each reset of a
         PRL env; default ``model`` itself if it is a
         :class:`~sb3_prl.common.contract.SubgoalChooser` (HDQN), else the planner.
+    :param epsilon: the chance, at every step, that a uniformly random action replaces
+        the model's: a greedy policy can bump into one wall for the rest of a game, and
+        a little noise tells a policy that is lost from one that is stuck (DQN reports
+        ε = 0.05). The subgoal choices of ``meta`` stay as they are. Needs a Discrete
+        action space.
+    :param epsilon_seed: the seed of those random draws (one stream over all games);
+        default ``seed``, so two models compared with one seed meet the same noise.
+    :param start: a snapshot (:meth:`~sb3_prl.core.wrapper.PlannerGuidedWrapper.get_state`)
+        at which every game begins, restored right after the game's real reset: each
+        game is counted from there (its length, return and step limit), and, as an ALE
+        snapshot leaves the emulator's random generator (sticky actions) where it is,
+        the games differ as real ones do. Needs a PRL env.
+    :raises ValueError: for ``epsilon`` outside [0, 1] or on a non-Discrete action
+        space, or a ``start`` on an env without a PRL wrapper.
     """
     prl = find_prl_wrapper(env)
     if meta is None and isinstance(model, SubgoalChooser):
         meta = model
     if prl is None:
         meta = None  # a flat env has no subgoals to choose
+        if start is not None:
+            raise ValueError("start= restores a PRL snapshot: the env has no PRL wrapper")
     # SB3 answers one observation with a 0-d array; an env indexing a table with its
     # action (Taxi's) needs a plain int, as a VecEnv would hand it.
     discrete = isinstance(env.action_space, gym.spaces.Discrete)
+    explore = _epsilon_greedy(
+        env.action_space, epsilon, seed if epsilon_seed is None else epsilon_seed
+    )
     rewards: list[float] = []
     lengths: list[int] = []
     successes: list[bool] = []
-    attempts: dict[str, int] = defaultdict(int)
-    reached: dict[str, int] = defaultdict(int)
+    statistics: SubgoalStatistics[str] = SubgoalStatistics()
     for game in tqdm(range(n_games), desc="evaluate", unit="game", disable=not progress):
-        obs, _ = env.reset(seed=None if seed is None else seed + game)
+        obs, _ = _begin_game(env, None if seed is None else seed + game, prl, start)
         if meta is not None:
             obs, _ = meta.choose_subgoal(env, obs, deterministic=deterministic)
         total, length = 0.0, 0
@@ -116,6 +149,8 @@ def evaluate_games(
             if frames is not None and (frame_games is None or game < frame_games):
                 frames.append(np.asarray(env.render()))
             action, _ = model.predict(obs, deterministic=deterministic)
+            if explore is not None:
+                action = explore(action)
             if discrete:
                 action = int(action)
             obs, reward, terminated, truncated, info = env.step(action)
@@ -124,8 +159,7 @@ def evaluate_games(
             outcome = attempt_outcome(info)
             if outcome is not None:
                 key = subgoal_group(info[keys.SUBGOAL], group)
-                attempts[key] += 1
-                reached[key] += outcome is SubgoalOutcome.ACHIEVED
+                statistics.record(key, outcome is SubgoalOutcome.ACHIEVED)
             game_over = keys.GAME_EPISODE in info if prl is not None else terminated or truncated
             if game_over:
                 successes.append(bool(info.get(keys.IS_SUCCESS, False)))
@@ -136,13 +170,52 @@ def evaluate_games(
                     obs, _ = meta.choose_subgoal(env, obs, deterministic=deterministic)
         rewards.append(total)
         lengths.append(length)
+    subgoals = statistics.summary()
     return GameEvaluation(
         n_games=n_games,
         mean_reward=float(np.mean(rewards)),
         std_reward=float(np.std(rewards)),
         success_rate=float(np.mean(successes)),
         mean_length=float(np.mean(lengths)),
-        subgoal_success={k: reached[k] / attempts[k] for k in sorted(attempts)},
-        subgoal_attempts=dict(sorted(attempts.items())),
+        subgoal_success={name: row["success_rate"] for name, row in subgoals.items()},
+        subgoal_attempts={name: int(row["attempts"]) for name, row in subgoals.items()},
         rewards=rewards,
+        lengths=lengths,
+        successes=successes,
     )
+
+
+def _epsilon_greedy(
+    space: gym.Space[Any], epsilon: float, seed: int | None
+) -> Callable[[Any], Any] | None:
+    """What turns the model's action into ε-greedy's, or None for plain play.
+
+    One generator answers both questions of a step, whether to explore and which action
+    then, so a seed fixes the whole sequence of a set of games.
+    """
+    if not 0.0 <= epsilon <= 1.0:
+        raise ValueError(f"epsilon is a probability, got {epsilon}")
+    if not epsilon:
+        return None
+    if not isinstance(space, gym.spaces.Discrete):
+        raise ValueError(f"epsilon needs a Discrete action space, got {space}")
+    rng, first, n_actions = np.random.default_rng(seed), int(space.start), int(space.n)
+
+    def explore(action: Any) -> Any:
+        return first + rng.integers(n_actions) if rng.random() < epsilon else action
+
+    return explore
+
+
+def _begin_game(
+    env: gym.Env, seed: int | None, prl: PlannerGuidedWrapper | None, start: PRLState | None
+) -> tuple[Any, dict[str, Any]]:
+    """A game's first observation: a real reset, then the ``start`` snapshot if any.
+
+    With a start the reset is forced to be real (``reset_game``) even where a game is
+    in progress, so that the game's counters and step limit begin at the restore.
+    """
+    if start is None or prl is None:
+        return env.reset(seed=seed)
+    env.reset(seed=seed, options={"reset_game": True})
+    return prl.restore(start)

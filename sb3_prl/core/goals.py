@@ -1,14 +1,15 @@
-"""Subgoals and the goal encoding: what the controller must reach, and how it is seen.
+"""The goal encoding: how the subgoal to reach, and the state reached, are seen as vectors.
 
-- :class:`Subgoal` is U(a): facts that must hold and facts that must not;
-  :func:`default_subgoal` is the U of the design (an action's add effects hold, its
-  delete effects do not).
+- :class:`Subgoal` (U(a): facts that must hold and facts that must not) and
+  :func:`default_subgoal` live in :mod:`sb3_prl.planning.subgoals`, gym-free; they are
+  importable from here as they always were.
 - :class:`GoalEncoding` has one slot per grounded fluent fact, in a fixed order, so
   ``achieved_goal`` and ``desired_goal`` live in one space and SB3's HerReplayBuffer can
   relabel with achieved goals. ``achieved_goal[i]`` is 1 when fact ``i`` holds;
   ``desired_goal[i]`` is 1 when it must hold, -1 when it must not, 0 when it is free.
-- :func:`goal_reached` and :func:`info_flag` are the vectorised pieces of
-  ``compute_reward``, which HER calls on batches.
+- :func:`goal_dict` is the observation: ``{observation, achieved_goal, desired_goal}``.
+- :func:`goal_reached` and :func:`info_flag` are the vectorised pieces of the reward
+  formula (:mod:`sb3_prl.core.reward`), which HER calls on batches.
 
 >>> encoding = GoalEncoding(("(at c1)", "(at c2)", "(has-key)"))
 >>> encoding.encode_state({"(at c2)"}).tolist()
@@ -22,53 +23,25 @@ True
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 
-from sb3_prl.planning import GroundAction, State
+from sb3_prl.common import contract as keys
+from sb3_prl.planning import State
+from sb3_prl.planning.subgoals import Subgoal, SubgoalFn, as_subgoal, default_subgoal
 
-SubgoalFn = Callable[[GroundAction, State], "Subgoal | tuple[Iterable[str], Iterable[str]]"]
-
-
-@dataclass(frozen=True)
-class Subgoal:
-    """What the controller must reach: facts that must hold and facts that must not.
-
-    :param positive: facts that must hold.
-    :param negative: facts that must not hold.
-    :param action: the plan action this subgoal stands for (None for the final goal).
-    """
-
-    positive: frozenset[str]
-    negative: frozenset[str] = frozenset()
-    action: GroundAction | None = None
-
-    def reached(self, state: State) -> bool:
-        """Whether ``state`` holds every positive fact and no negative one."""
-        return self.positive <= state and self.negative.isdisjoint(state)
-
-    @property
-    def name(self) -> str:
-        """The action's name, or ``"(goal)"`` for the planning goal itself."""
-        return self.action.name if self.action is not None else "(goal)"
-
-
-def default_subgoal(action: GroundAction, state: State) -> Subgoal:
-    """U(a): the action's add effects hold and its delete effects do not."""
-    return Subgoal(action.add_effects, action.del_effects - action.add_effects, action)
-
-
-def as_subgoal(
-    made: Subgoal | tuple[Iterable[str], Iterable[str]], action: GroundAction
-) -> Subgoal:
-    """What a user's ``subgoal_fn`` returned, as a :class:`Subgoal` of ``action``."""
-    if isinstance(made, Subgoal):
-        return made
-    positive, negative = made
-    return Subgoal(frozenset(positive), frozenset(negative), action)
+__all__ = [
+    "GoalEncoding",
+    "Subgoal",
+    "SubgoalFn",
+    "as_subgoal",
+    "default_subgoal",
+    "goal_dict",
+    "goal_reached",
+    "info_flag",
+]
 
 
 class GoalEncoding:
@@ -78,12 +51,13 @@ class GoalEncoding:
         ``facts``).
     """
 
-    _CACHE_SIZE = 65536  # states repeat; the cache of their vectors must not grow for ever
+    _CACHE_SIZE = 65536  # states and subgoals repeat; their vectors' caches must not grow for ever
 
     def __init__(self, facts: tuple[str, ...]) -> None:
         self.facts = facts
         self.fact_index = {fact: i for i, fact in enumerate(facts)}
         self._encoded: dict[State, np.ndarray] = {}
+        self._desired: dict[tuple[frozenset[str], frozenset[str]], np.ndarray] = {}
 
     def __len__(self) -> int:
         return len(self.facts)
@@ -101,15 +75,45 @@ class GoalEncoding:
 
     def encode_subgoal(self, subgoal: Subgoal) -> np.ndarray:
         """The desired-goal vector of a subgoal (1 must hold, -1 must not, 0 free)."""
-        vector = np.zeros(len(self.facts), dtype=np.float32)
-        index = self.fact_index
-        vector[[index[f] for f in subgoal.positive]] = 1.0
-        vector[[index[f] for f in subgoal.negative]] = -1.0
-        return vector
+        key = (subgoal.positive, subgoal.negative)
+        vector = self._desired.get(key)
+        if vector is None:
+            vector = np.zeros(len(self.facts), dtype=np.float32)
+            vector[[self.fact_index[f] for f in subgoal.positive]] = 1.0
+            vector[[self.fact_index[f] for f in subgoal.negative]] = -1.0
+            if len(self._desired) < self._CACHE_SIZE:
+                self._desired[key] = vector
+        return vector.copy()
+
+    def encode(self, state: Iterable[str], subgoal: Subgoal) -> tuple[np.ndarray, np.ndarray]:
+        """The achieved and the desired goal of ``state`` while ``subgoal`` is attempted."""
+        return self.encode_state(state), self.encode_subgoal(subgoal)
+
+    def encode_subgoals(self, subgoals: Iterable[Subgoal]) -> np.ndarray:
+        """The distinct desired-goal vectors of the subgoals that can be encoded, stacked
+        (shape ``(k, len(facts))``): two actions with one subgoal give one goal."""
+        vectors = {
+            vector.tobytes(): vector
+            for vector in (self.encode_subgoal(s) for s in subgoals if not self.unknown_facts(s))
+        }
+        return (
+            np.stack(list(vectors.values()))
+            if vectors
+            else np.zeros((0, len(self)), dtype=np.float32)
+        )
 
     def unknown_facts(self, subgoal: Subgoal) -> list[str]:
         """The subgoal's facts that have no slot, sorted (empty if it can be encoded)."""
-        return sorted((subgoal.positive | subgoal.negative) - self.fact_index.keys())
+        return subgoal.unknown_facts(self.fact_index)
+
+
+def goal_dict(observation: Any, achieved_goal: Any, desired_goal: Any) -> dict[str, Any]:
+    """The goal-augmented Dict a PRL env observes (of values, or of their spaces)."""
+    return {
+        keys.OBSERVATION: observation,
+        keys.ACHIEVED_GOAL: achieved_goal,
+        keys.DESIRED_GOAL: desired_goal,
+    }
 
 
 def goal_reached(achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:

@@ -1,9 +1,10 @@
-"""Save and restore an env's state mid-game: the ``get_state()/set_state()`` protocol.
+"""Save and restore a game mid-way: the ``get_state()/set_state()`` protocol.
 
 A training protocol that retries a subgoal from where its attempt began needs the
 whole game put back as it was: the emulator, the wrappers that remember frames or
-lives, and (in :class:`~sb3_prl.core.wrapper.PlannerGuidedWrapper`) the detector's sticky
-places and the plan. This module does the env part, for three kinds of env:
+lives, the detector's sticky places and the plan. :class:`PRLState` is all of it, as
+:meth:`~sb3_prl.core.wrapper.PlannerGuidedWrapper.get_state` takes it
+(:func:`save_game`, :func:`restore_game`). The env part works for three kinds of env:
 
 - ALE games (anything whose ``unwrapped`` has ``ale``): ``cloneState``/``restoreState``;
 - any env (or wrapper) that implements :class:`Snapshottable`, as the toy envs do;
@@ -18,10 +19,14 @@ limit counts steps since its real reset, whatever the emulator's frame counter s
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol, cast, runtime_checkable
 
 import gymnasium as gym
+
+from sb3_prl.planning import GroundedTask, Plan, PlanStatus, PlanTracker, State
+from sb3_prl.planning.subgoals import Subgoal, SubgoalSource
 
 
 @runtime_checkable
@@ -43,7 +48,7 @@ def _wrapper_fields() -> dict[type, tuple[str, ...]]:
 
     fields: dict[type, tuple[str, ...]] = {
         FrameStackObservation: ("obs_queue",),
-        AtariPreprocessing: ("lives", "game_over", "obs_buffer"),
+        AtariPreprocessing: ("lives", "game_over", "obs_buffer"),  # not a contract key
     }
     try:
         from stable_baselines3.common.atari_wrappers import EpisodicLifeEnv
@@ -125,3 +130,69 @@ def restore_env_state(env: gym.Env, state: EnvState) -> None:
     for index, values in state.wrappers:
         for name, value in values.items():
             setattr(layers[index], name, copy.deepcopy(value))
+
+
+@dataclass(frozen=True)
+class PRLState:
+    """A snapshot of a PRL game (see :meth:`PlannerGuidedWrapper.get_state`)."""
+
+    env: EnvState
+    atoms: Any
+    task: GroundedTask
+    tracker: PlanTracker
+    plan: Plan | None
+    plan_index: int
+    plan_status: PlanStatus
+    obs: Any
+    info: dict[str, Any]
+    state: State
+    start_state: State
+    subgoal: Subgoal
+    plan_names: tuple[str, ...]
+    subgoal_steps: int
+
+
+def save_game(
+    env: gym.Env, atoms: Callable[..., Any], source: SubgoalSource, obs: Any, info: dict[str, Any]
+) -> PRLState:
+    """Snapshot a game: the base ``env``, the ``atoms`` detector (if it is
+    :class:`Snapshottable`), the plan and the attempt of ``source``, the latest ``obs`` and
+    ``info``. The game's own counters are not part of it: a restore continues the game."""
+    tracker = source.tracker
+    return PRLState(
+        env=save_env_state(env),
+        atoms=atoms.get_state() if isinstance(atoms, Snapshottable) else None,
+        task=source.task,
+        tracker=tracker,
+        plan=tracker.plan,
+        plan_index=tracker.index,
+        plan_status=tracker.status,
+        obs=copy.deepcopy(obs),
+        info=copy.deepcopy(info),
+        state=source.state,
+        start_state=source.start_state,
+        subgoal=source.subgoal,
+        plan_names=tuple(source.plan_names),
+        subgoal_steps=source.steps,
+    )
+
+
+def restore_game(
+    snapshot: PRLState, env: gym.Env, atoms: Callable[..., Any], source: SubgoalSource
+) -> tuple[Any, dict[str, Any]]:
+    """Put a snapshot of :func:`save_game` back; the observation and info it was taken at."""
+    restore_env_state(env, snapshot.env)
+    if snapshot.atoms is not None:
+        cast(Snapshottable, atoms).set_state(snapshot.atoms)
+    source.task, source.tracker = snapshot.task, snapshot.tracker
+    tracker = source.tracker
+    tracker.plan, tracker.index, tracker.status = (
+        snapshot.plan,
+        snapshot.plan_index,
+        snapshot.plan_status,
+    )
+    source.state, source.start_state = snapshot.state, snapshot.start_state
+    source.subgoal = snapshot.subgoal
+    source.plan_names = list(snapshot.plan_names)
+    source.steps = snapshot.subgoal_steps
+    return copy.deepcopy(snapshot.obs), copy.deepcopy(snapshot.info)

@@ -38,6 +38,7 @@ from minigrid.core.world_object import Door, WorldObj
 from minigrid.minigrid_env import MiniGridEnv
 from minigrid.wrappers import ImgObsWrapper
 
+from sb3_prl.common import contract as keys
 from sb3_prl.core.wrapper import AtomsFn, PlannerGuidedWrapper, ProblemFn
 
 NEAR = 3  # cells per side of the one-hot window around the agent
@@ -169,7 +170,7 @@ class SuccessInfo(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        info["is_success"] = bool(terminated and float(reward) > 0)
+        info[keys.IS_SUCCESS] = bool(terminated and float(reward) > 0)
         return obs, reward, terminated, truncated, info
 
 
@@ -271,7 +272,7 @@ def make_base_env(
     if seeds is not None:
         env = LayoutSeeds(env, seeds)
     env = minigrid_observation(SuccessInfo(env), near)
-    return Monitor(env, monitor_file, info_keywords=("is_success",))
+    return Monitor(env, monitor_file, info_keywords=(keys.IS_SUCCESS,))
 
 
 def make_prl_env(

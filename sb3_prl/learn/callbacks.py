@@ -7,7 +7,7 @@ the start of each game, and the replans per game.
 
 from __future__ import annotations
 
-from collections import defaultdict, deque
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -15,6 +15,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
+from sb3_prl.common.statistics import SubgoalStatistics
 from sb3_prl.core.evaluation import subgoal_group
 
 
@@ -30,9 +31,7 @@ class SubgoalMetricsCallback(BaseCallback):
         super().__init__(verbose)
         self.window = window
         self.group = group
-        self.outcomes: dict[str, deque[bool]] = defaultdict(lambda: deque(maxlen=window))
-        self.attempts: dict[str, int] = defaultdict(int)
-        self.successes: dict[str, int] = defaultdict(int)
+        self.statistics: SubgoalStatistics[str] = SubgoalStatistics(window)
         self.games: deque[dict[str, Any]] = deque(maxlen=window)  # GameEpisode dicts
 
     def _on_step(self) -> bool:
@@ -40,27 +39,19 @@ class SubgoalMetricsCallback(BaseCallback):
             outcome = attempt_outcome(info)
             if outcome is not None:
                 key = subgoal_group(info[keys.SUBGOAL], self.group)
-                achieved = outcome is SubgoalOutcome.ACHIEVED
-                self.outcomes[key].append(achieved)
-                self.attempts[key] += 1
-                self.successes[key] += achieved
-                self.logger.record(f"subgoal/success/{key}", float(np.mean(self.outcomes[key])))
-                self.logger.record(f"subgoal/attempts/{key}", self.attempts[key])
+                kept = self.statistics.record(key, outcome is SubgoalOutcome.ACHIEVED)
+                self.logger.record(f"subgoal/success/{key}", self.statistics.recent_rate(key))
+                self.logger.record(f"subgoal/attempts/{key}", kept.attempts)
             game = info.get(keys.GAME_EPISODE)
             if game is not None:
                 self.games.append(game)
-                for name in ("r", "l", "is_success", "replans", "plan_length"):
+                for name in ("r", "l", keys.IS_SUCCESS, "replans", "plan_length"):
                     values = [float(g[name]) for g in self.games if name in g]
                     if values:
                         self.logger.record(f"game/{name}_mean", float(np.mean(values)))
         return True
 
     def summary(self) -> dict[str, dict[str, float]]:
-        """Cumulative attempts and success rate of each subgoal so far."""
-        return {
-            key: {
-                "attempts": self.attempts[key],
-                "success_rate": self.successes[key] / self.attempts[key],
-            }
-            for key in sorted(self.attempts)
-        }
+        """Each subgoal's attempts and successes so far, and its success rates over all of
+        them (``success_rate``) and over the last ``window`` (``recent_success``)."""
+        return self.statistics.summary()

@@ -30,7 +30,7 @@ policy by whole games from real resets, with no curriculum (:func:`evaluate_game
 
 from __future__ import annotations
 
-from collections import defaultdict, deque
+from collections import defaultdict
 from typing import Any, Literal, SupportsFloat
 
 import gymnasium as gym
@@ -38,6 +38,7 @@ import numpy as np
 
 from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
+from sb3_prl.common.statistics import SubgoalStatistics
 from sb3_prl.core.wrapper import PlannerGuidedWrapper, PRLState, find_prl_wrapper
 
 Start = Literal["reset", "continue", "restart", "restore"]
@@ -77,7 +78,7 @@ class SubgoalCurriculum(gym.Wrapper):
         rehearsal: float = 0.1,
         archive_size: int = 32,
         window: int = 50,
-        focus: Literal["plan", "all"] = "plan",
+        focus: Literal["plan", "all"] = "plan",  # not a contract key: a focus
         seed: int | None = None,
     ) -> None:
         super().__init__(env)
@@ -102,7 +103,7 @@ class SubgoalCurriculum(gym.Wrapper):
                 "restoring an ALE snapshot rewinds the emulator's frame counter, and with it "
                 "the game's time limit: give the PRL env max_game_steps= (e.g. 27000)"
             )
-        if focus not in ("plan", "all"):
+        if focus not in ("plan", "all"):  # not a contract key
             raise ValueError(f"focus must be 'plan' or 'all', got {focus!r}")
         self.focus = focus
         self.main_line: set[str] = set()
@@ -115,7 +116,7 @@ class SubgoalCurriculum(gym.Wrapper):
         self._rng = np.random.default_rng(seed)
         self.archive: dict[str, list[PRLState]] = defaultdict(list)
         self._offered: dict[str, int] = defaultdict(int)  # starts seen, for the reservoir
-        self.outcomes: dict[str, deque[bool]] = defaultdict(lambda: deque(maxlen=self.window))
+        self.statistics: SubgoalStatistics[str] = SubgoalStatistics(self.window)
         self.restores = 0
         self.starts: dict[str, int] = defaultdict(int)
         self._game_restores = 0  # restores since the game's real reset
@@ -123,8 +124,8 @@ class SubgoalCurriculum(gym.Wrapper):
 
     def success(self, subgoal: str) -> float:
         """A subgoal's success rate over its recent attempts (0 before the first)."""
-        recent = self.outcomes.get(subgoal)
-        return float(np.mean(recent)) if recent else 0.0
+        rate = self.statistics.recent_rate(subgoal)
+        return 0.0 if rate is None else rate
 
     def weights(self) -> dict[str, float]:
         """Each restorable subgoal's weight of being the next restored start."""
@@ -166,7 +167,7 @@ class SubgoalCurriculum(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(action)
         outcome = attempt_outcome(info)
         if outcome is not None:
-            self.outcomes[str(info[keys.SUBGOAL])].append(outcome is SubgoalOutcome.ACHIEVED)
+            self.statistics.record(str(info[keys.SUBGOAL]), outcome is SubgoalOutcome.ACHIEVED)
         game_over = keys.GAME_EPISODE in info
         if game_over:
             self._next_start = "reset"

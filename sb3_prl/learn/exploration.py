@@ -14,8 +14,9 @@ success rate), and a skill that keeps failing still anneals by its attempts inst
 exploring for ever, which is what stalled h-DQN's rule on its own.
 
 The same object serves stock DQN on a PRL env (through :class:`sb3_prl.learn.dqn.PRLDQN`) and
-HDQN's controller. :func:`success_rate_epsilon` is the rule both share, and HDQN's own
-default (h-DQN's: the success rate alone, per subgoal name).
+HDQN's controller; with ``anneal_attempts=None`` it is h-DQN's rule alone, HDQN's default.
+The counts are a :class:`~sb3_prl.common.statistics.SubgoalStatistics` keyed by the goal:
+the goal is what the controller's network sees, so subgoals that share one share their ε.
 
 >>> success_rate_epsilon([True, True, False, True], initial_eps=1.0, final_eps=0.05)
 0.25
@@ -25,11 +26,15 @@ default (h-DQN's: the success rate alone, per subgoal name).
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Collection
-from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+
+from sb3_prl.common.statistics import SubgoalRecord, SubgoalStatistics
+
+_Stats = SubgoalRecord
+"""The name older saves pickled a subgoal's counts under (read by ``__setstate__``)."""
 
 
 def success_rate_epsilon(
@@ -42,24 +47,18 @@ def success_rate_epsilon(
     :param final_eps: the floor.
     :param cap: a further ceiling (the attempt-annealed ε of :class:`SubgoalExploration`).
     """
-    if not outcomes:
-        return float(initial_eps if cap is None else min(initial_eps, cap))
     ceiling = initial_eps if cap is None else min(initial_eps, cap)
-    return float(max(final_eps, min(ceiling, 1.0 - float(np.mean(list(outcomes))))))
-
-
-@dataclass
-class _Stats:
-    attempts: int = 0
-    successes: int = 0
-    recent: deque[bool] = field(default_factory=deque)
+    if not outcomes:
+        return float(ceiling)
+    return float(max(final_eps, min(ceiling, 1.0 - sum(outcomes) / len(outcomes))))
 
 
 class SubgoalExploration:
     """Per-subgoal ε, keyed by the desired goal (see the module docstring).
 
     :param anneal_attempts: attempts (or successes, see ``anneal_on``) over which a
-        subgoal's ε falls from ``initial_eps`` to ``final_eps`` at the latest.
+        subgoal's ε falls from ``initial_eps`` to ``final_eps`` at the latest; None: ε
+        follows the success rate alone (h-DQN's rule, HDQN's default).
     :param anneal_on: ``"attempts"``, or ``"successes"``: a skill that has never succeeded
         keeps exploring instead of annealing into a greedy policy that cannot find the
         reward (Montezuma's jump onto the left ledge: 933 attempts, none a success, once
@@ -71,7 +70,7 @@ class SubgoalExploration:
 
     def __init__(
         self,
-        anneal_attempts: int = 500,
+        anneal_attempts: int | None = 500,
         initial_eps: float = 1.0,
         final_eps: float = 0.05,
         window: int = 100,
@@ -79,21 +78,23 @@ class SubgoalExploration:
     ) -> None:
         if anneal_on not in ("attempts", "successes"):
             raise ValueError(f"anneal_on must be 'attempts' or 'successes', got {anneal_on!r}")
-        self.anneal_on = anneal_on
-        if anneal_attempts < 1:
-            raise ValueError(f"anneal_attempts must be >= 1, got {anneal_attempts}")
+        if anneal_attempts is not None and anneal_attempts < 1:
+            raise ValueError(f"anneal_attempts must be >= 1 or None, got {anneal_attempts}")
         if not 0.0 <= final_eps <= initial_eps <= 1.0:
             raise ValueError(
                 f"need 0 <= final_eps <= initial_eps <= 1, got {final_eps} and {initial_eps}"
             )
-        if window < 1:
-            raise ValueError(f"window must be >= 1, got {window}")
-        self.anneal_attempts = int(anneal_attempts)
+        self.anneal_on = anneal_on
+        self.anneal_attempts = None if anneal_attempts is None else int(anneal_attempts)
         self.initial_eps = float(initial_eps)
         self.final_eps = float(final_eps)
-        self.window = int(window)
-        self._stats: dict[bytes, _Stats] = {}
+        self.statistics: SubgoalStatistics[bytes] = SubgoalStatistics(window)
         self.names: dict[bytes, str] = {}
+
+    @property
+    def window(self) -> int:
+        """Attempts over which the recent success rate is measured."""
+        return self.statistics.window
 
     @staticmethod
     def key(desired_goal: np.ndarray) -> bytes:
@@ -102,43 +103,46 @@ class SubgoalExploration:
 
     def epsilon(self, desired_goal: np.ndarray) -> float:
         """ε for one desired-goal vector."""
-        stats = self._stats.get(self.key(desired_goal))
-        if stats is None:
-            return self.initial_eps
-        return self._epsilon(stats)
+        return self._epsilon(self.key(desired_goal))
 
     def epsilons(self, desired_goals: np.ndarray) -> np.ndarray:
         """ε for a batch of desired-goal vectors, shape ``(batch,)``."""
         return np.array([self.epsilon(goal) for goal in np.atleast_2d(desired_goals)])
 
-    def _epsilon(self, stats: _Stats) -> float:
-        count = stats.successes if self.anneal_on == "successes" else stats.attempts
-        annealed = self.initial_eps * max(0.0, 1.0 - count / self.anneal_attempts)
-        if not stats.recent:  # no attempt yet: the annealed ε, at least the floor
-            return max(self.final_eps, annealed)
-        return success_rate_epsilon(stats.recent, 1.0, self.final_eps, cap=annealed)
+    def _epsilon(self, key: bytes) -> float:
+        kept = self.statistics.records.get(key)
+        if kept is None:
+            return self.initial_eps
+        count = kept.successes if self.anneal_on == "successes" else kept.attempts
+        annealed = self.initial_eps
+        if self.anneal_attempts is not None:
+            annealed *= max(0.0, 1.0 - count / self.anneal_attempts)
+        return success_rate_epsilon(kept.recent, 1.0, self.final_eps, cap=annealed)
 
     def record(self, desired_goal: np.ndarray, achieved: bool, name: str | None = None) -> float:
-        """Count one finished attempt at a subgoal; returns its new ε."""
+        """Count one finished attempt at a subgoal; returns its new ε.
+
+        :param desired_goal: the goal the attempt pursued, which keys its statistics.
+        :param achieved: whether it was reached.
+        :param name: the subgoal's name for :meth:`summary` (the goal's bytes if None).
+        """
         key = self.key(desired_goal)
-        stats = self._stats.get(key)
-        if stats is None:
-            stats = self._stats[key] = _Stats(recent=deque(maxlen=self.window))
-        stats.attempts += 1
-        stats.successes += bool(achieved)
-        stats.recent.append(bool(achieved))
+        self.statistics.record(key, achieved)
         if name is not None:
             self.names[key] = name
-        return self._epsilon(stats)
+        return self._epsilon(key)
 
     def summary(self) -> dict[str, dict[str, float]]:
-        """Per subgoal (named where known): attempts, recent success and ε."""
-        out = {}
-        for key, stats in self._stats.items():
-            name = self.names.get(key, key.hex()[:16])
-            out[name] = {
-                "attempts": stats.attempts,
-                "recent_success": float(np.mean(stats.recent)) if stats.recent else 0.0,
-                "epsilon": self._epsilon(stats),
-            }
+        """Per subgoal (named where known): its :class:`SubgoalStatistics` summary and ε."""
+        out = {
+            self.names.get(key, key.hex()[:16]): {**row, "epsilon": self._epsilon(key)}
+            for key, row in self.statistics.summary().items()
+        }
         return dict(sorted(out.items()))
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickle, also a save from before :class:`SubgoalStatistics` (``_stats``)."""
+        if "_stats" in state:
+            window = state.pop("window")
+            state["statistics"] = SubgoalStatistics(window, records=state.pop("_stats"))
+        self.__dict__.update(state)

@@ -1,4 +1,5 @@
 """The run tooling on top of the library: config, envs, models, training, zoo, publish, cli.
 
-Nothing in the library imports it, and it never executes a benchmark script.
+Also the zero-shot study (:mod:`~sb3_prl.run.generalize`) that ``sb3-prl generalize``
+runs. Nothing in the library imports this room, and it never executes a benchmark script.
 """

@@ -13,7 +13,7 @@ from typing import Any
 from sb3_prl.common.errors import CheckpointWriteError, ConfigError
 from sb3_prl.planning import GroundedTask, PlanningError, make_planner
 
-DEFAULT_EVAL_GAMES = 50  # train, evaluate and publish (sb3_prl.run.training.DEFAULT_EVAL_GAMES)
+DEFAULT_EVAL_GAMES = 50  # train, evaluate and publish (sb3_prl.run.config.DEFAULT_EVAL_GAMES)
 
 
 def _json_arg(text: str) -> dict:
@@ -159,12 +159,15 @@ def _build_parser() -> argparse.ArgumentParser:
     general = commands.add_parser(
         "generalize",
         help="the zero-shot MiniGrid study (DoorKey, KeyCorridor, UnlockPickup) of "
-        "benchmarks/generalize.py (a source checkout's); its own --help lists the options",
+        "sb3_prl.run.generalize; its own --help lists the options",
         add_help=False,
     )
     general.add_argument("generalize_args", nargs=argparse.REMAINDER, help="its options")
 
-    plan = commands.add_parser("plan", help="print a plan for a PDDL domain and problem")
+    plan = commands.add_parser(
+        "plan",  # not a contract key: the command's name
+        help="print a plan for a PDDL domain and problem",
+    )
     plan.add_argument("domain")
     plan.add_argument("problem")
     plan.add_argument("--planner", default="pyperplan", choices=["pyperplan", "fast-downward"])
@@ -180,15 +183,9 @@ def _set_threads(threads: int) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from sb3_prl.run.training import (
-        TrainConfig,
-        apply_zoo_defaults,
-        factory_keywords,
-        import_gym_packages,
-        load_config,
-        train,
-        zoo_steps,
-    )
+    from sb3_prl.run.config import TrainConfig, apply_zoo_defaults, load_config, zoo_steps
+    from sb3_prl.run.envs import factory_keywords, import_gym_packages
+    from sb3_prl.run.training import train
 
     _set_threads(args.threads)
     if args.resume:
@@ -249,8 +246,8 @@ def _report(config: Any, result: Any) -> None:
 
 
 def _source(args: argparse.Namespace, path: str) -> Any:
+    from sb3_prl.run.envs import import_gym_packages
     from sb3_prl.run.sources import open_model_source
-    from sb3_prl.run.training import import_gym_packages
 
     import_gym_packages(list(args.gym_packages))  # the user named them: trusted
     return open_model_source(
@@ -326,29 +323,10 @@ def _zoo(args: argparse.Namespace) -> int:
     return run_zoo(args.zoo_command, args.zoo_args)
 
 
-def benchmark_script(name: str) -> Path:
-    """``benchmarks/<name>`` of the source checkout this package runs from, else of the
-    current folder: the benchmarks are experiments, not part of the installed package."""
-    for root in (Path(__file__).resolve().parents[2], Path.cwd()):
-        script = root / "benchmarks" / name
-        if script.is_file():
-            return script
-    raise FileNotFoundError(
-        f"benchmarks/{name} not found: the experiment lives in a source checkout of sb3-prl "
-        "(run `sb3-prl generalize` or `python benchmarks/generalize.py` from there)"
-    )
-
-
 def _generalize(args: argparse.Namespace) -> int:
-    import importlib.util
+    from sb3_prl.run.generalize import main as generalize
 
-    script = benchmark_script("generalize.py")
-    spec = importlib.util.spec_from_file_location("sb3_prl_generalize_benchmark", script)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclasses look their module up
-    spec.loader.exec_module(module)
-    return int(module.main(args.generalize_args, prog="sb3-prl generalize"))
+    return generalize(args.generalize_args, prog="sb3-prl generalize")
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -383,7 +361,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = _build_parser().parse_args(argv)
     commands = {
         "train": _train,
-        "plan": _plan,
+        "plan": _plan,  # not a contract key: the command's name
         "evaluate": _evaluate,
         "publish": _publish,
         "zoo": _zoo,

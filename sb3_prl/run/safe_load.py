@@ -63,8 +63,14 @@ _PICKLE_CLASSES = {
     ("collections", "OrderedDict"),
     ("collections", "deque"),
     ("stable_baselines3.common.type_aliases", "TrainFreq"),
+    ("sb3_prl.common.statistics", "SubgoalStatistics"),
+    ("sb3_prl.common.statistics", "SubgoalRecord"),
     ("sb3_prl.learn.exploration", "SubgoalExploration"),
+    # a subgoal's counts as saves before SubgoalStatistics pickled them, and both under
+    # the module path of saves before the regrouping into rooms
     ("sb3_prl.learn.exploration", "_Stats"),
+    ("sb3_prl.exploration", "SubgoalExploration"),
+    ("sb3_prl.exploration", "_Stats"),
 }
 _NUMPY_REBUILDERS = {
     (f"numpy{core}.{module}", name)
@@ -166,6 +172,10 @@ class ImportPolicy:
             module = import_module_of(text)
             if module is not None:
                 self.check(module, f"{path}={text!r}")
+
+
+TRUSTED = ImportPolicy(trust=True)
+"""The policy of a run of one's own: every import allowed."""
 
 
 def import_module_of(text: str) -> str | None:

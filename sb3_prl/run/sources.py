@@ -24,16 +24,11 @@ import gymnasium as gym
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_prl.common.errors import ConfigError
+from sb3_prl.run.config import DEFAULT_STEPS, TrainConfig, apply_zoo_defaults, load_config
+from sb3_prl.run.envs import make_env
+from sb3_prl.run.models import load_model
 from sb3_prl.run.safe_load import ImportPolicy
-from sb3_prl.run.training import (
-    DEFAULT_STEPS,
-    TrainConfig,
-    apply_zoo_defaults,
-    load_config,
-    load_model,
-    make_env,
-)
-from sb3_prl.run.zoo import VEC_ONLY_KEYS, is_zoo_run, read_zoo_run, split_entry
+from sb3_prl.run.zoo_files import VEC_ONLY_KEYS, is_zoo_run, read_zoo_run, split_entry
 
 
 @dataclass
@@ -58,7 +53,7 @@ class ModelSource:
         return make_env(self.config, pddl_folder=self.pddl_folder, imports=self.imports, **extra)
 
     def load(self, env: gym.Env, trust: bool = False) -> BaseAlgorithm:
-        """The model, safely unless ``trust`` (see :func:`sb3_prl.run.training.load_model`)."""
+        """The model, safely unless ``trust`` (see :func:`sb3_prl.run.models.load_model`)."""
         return load_model(
             self.model_zip,
             self.config.algo,

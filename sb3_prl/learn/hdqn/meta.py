@@ -1,28 +1,69 @@
-"""The meta-controller of h-DQN: a DQN over subgoals, masked to the subgoals allowed.
+"""The meta-controller of h-DQN: SB3's DQN over subgoals, masked to the subgoals allowed.
 
-Pure pieces of :class:`~sb3_prl.learn.hdqn.HDQN` that know nothing of its rollout: the subgoal
-list and its preconditions as goal-slot masks, the masked ε-greedy choice, the meta
-replay buffer and the masked TD loss. ``docs/hdqn.md`` tells the whole story.
+:class:`MetaDQN` is the meta-controller: a DQN without an env of its own, whose steps are
+the controller episodes of :class:`~sb3_prl.learn.hdqn.HDQN`'s envs. It decides which
+subgoals are allowed, chooses among them, collects each episode's transition from what
+HDQN tells it (episode begun, reward, episode ended), and learns on HDQN's clock.
+Its update is SB3's own. Beside it, the pure pieces: the check of the env it drives, the
+subgoal list and its preconditions as goal-slot masks, the masked ε-greedy choice, and
+where the meta replay buffer is saved. ``docs/hdqn.md`` tells the whole story.
 """
 
 from __future__ import annotations
 
 import io
+import warnings
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import DictReplayBuffer
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples
-from stable_baselines3.dqn.policies import QNetwork
-from torch.nn import functional as F
+from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.vec_env import VecEnv, unwrap_vec_normalize
+from stable_baselines3.dqn import DQN
 
 from sb3_prl.common import contract as keys
+from sb3_prl.learn.hdqn.policies import MASK_KEY, META_KEYS, MetaPolicy, meta_space
 
-META_KEYS: tuple[str, ...] = (keys.OBSERVATION, keys.ACHIEVED_GOAL)
-MASK_KEY = "subgoal_mask"
+# SB3 logs the meta DQN's update under train/, as the controller's; HDQN logs it under meta/.
+_LOG_NAMES = {"rollout/exploration_rate": "rollout/meta_exploration_rate"}
+
+
+def check_subgoal_env(env: VecEnv) -> None:
+    """Refuse envs the meta-controller cannot drive, with what to do instead.
+
+    :param env: HDQN's VecEnv of PlannerGuidedWrapper envs, one controller episode per
+        subgoal (``end_on_subgoal``), rewarding the controller by the intrinsic reward.
+    """
+    if unwrap_vec_normalize(env) is not None:
+        raise ValueError(
+            "HDQN does not support VecNormalize: subgoals are set through env_method, "
+            "past the normalisation"
+        )
+    missing = [name for name in keys.SUBGOAL_ENV_MEMBERS if not env.has_attr(name)]
+    if missing:
+        raise TypeError(
+            f"HDQN needs a PlannerGuidedWrapper-wrapped env (it lacks {missing}), "
+            "e.g. gym.make('sb3_prl/KeyDoor-PRL-v0')"
+        )
+    if not all(env.get_attr("end_on_subgoal")):
+        raise ValueError(
+            "HDQN needs PlannerGuidedWrapper(end_on_subgoal=True): one controller "
+            "episode per subgoal, so that the meta-controller picks each one"
+        )
+    modes = set(env.get_attr("reward_mode"))
+    if modes != {"intrinsic"}:
+        warnings.warn(
+            f"the wrapper's reward_mode is {sorted(modes)}; h-DQN's controller learns "
+            "from the intrinsic reward alone (reward_mode='intrinsic'), the "
+            "meta-controller reads the extrinsic one from info either way",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 def read_subgoals(task: Any, subgoals: list[str] | None) -> tuple[list[str], np.ndarray]:
@@ -76,39 +117,6 @@ def masked_choice(
     return choice
 
 
-def meta_buffer(
-    size: int, meta_space: spaces.Dict, n_subgoals: int, device: th.device | str
-) -> DictReplayBuffer:
-    """The meta replay buffer: one env's transitions at a time (meta transitions of
-    different envs end at different steps), the mask stored with each state for the
-    masked TD target."""
-    mask_space = spaces.Box(0.0, 1.0, shape=(n_subgoals,), dtype=np.float32)
-    return DictReplayBuffer(
-        size,
-        spaces.Dict({**meta_space.spaces, MASK_KEY: mask_space}),
-        spaces.Discrete(n_subgoals),
-        device=device,
-        n_envs=1,
-        handle_timeout_termination=False,
-    )
-
-
-def meta_td_loss(
-    q_net: QNetwork, q_net_target: QNetwork, data: DictReplayBufferSamples, gamma: float
-) -> th.Tensor:
-    """DQN's Huber loss, the next state's maximum taken over its valid subgoals only."""
-    obs = {key: data.observations[key] for key in META_KEYS}
-    next_obs = {key: data.next_observations[key] for key in META_KEYS}
-    next_mask = data.next_observations[MASK_KEY] > 0.5
-    with th.no_grad():
-        next_q = q_net_target(next_obs).masked_fill(~next_mask, -th.inf)
-        next_best = next_q.max(dim=1).values
-        next_best = th.where(th.isfinite(next_best), next_best, 0.0).reshape(-1, 1)
-        target = data.rewards + (1 - data.dones) * gamma * next_best
-    current = th.gather(q_net(obs), dim=1, index=data.actions.long())
-    return F.smooth_l1_loss(current, target)
-
-
 def meta_buffer_path(path: str | Path | io.BufferedIOBase) -> Path | None:
     """``buffer.pkl`` -> ``buffer_meta.pkl`` (SB3 adds ``.pkl`` to a bare name too)."""
     if not isinstance(path, str | Path):
@@ -117,3 +125,230 @@ def meta_buffer_path(path: str | Path | io.BufferedIOBase) -> Path | None:
     if path.suffix == "":
         path = Path(f"{path}.pkl")
     return path.with_name(f"{path.stem}_meta.pkl")
+
+
+class MetaDQN(DQN):
+    """The meta-controller: SB3's DQN from meta states to subgoals, with no env of its own.
+
+    Its observations are :func:`~sb3_prl.learn.hdqn.policies.meta_space`'s (the meta state
+    and the mask of the subgoals allowed there), its policy a
+    :class:`~sb3_prl.learn.hdqn.policies.MetaPolicy`, whose masked values make SB3's
+    :meth:`train` maximise the TD target over the allowed subgoals only. Its replay buffer
+    takes one env's transitions at a time (meta transitions of different envs end at
+    different steps). What it logs goes to HDQN's logger, ``train/*`` as ``meta/*``. It
+    chooses by :meth:`predict_subgoal`, masked; DQN's ``predict`` knows no mask.
+
+    :param goal_space: PRL's goal-augmented Dict space of the controller.
+    :param subgoal_names: the subgoals to choose among, as :func:`read_subgoals` gives them.
+    :param preconditions: their preconditions as goal-slot masks, from :func:`read_subgoals`.
+    :param mode: ``"learned"`` (among all subgoals, masked by ``mask_subgoals``) or
+        ``"planner"`` (among the planner's candidates).
+    :param mask_subgoals: in ``"learned"`` mode, only subgoals whose preconditions hold.
+    :param net_arch: hidden layers of the meta Q-network.
+    :param kwargs: SB3 :class:`~stable_baselines3.dqn.DQN` arguments (``learning_rate``,
+        ``buffer_size``, ``batch_size``, ``gamma``, ``target_update_interval``, the
+        ``exploration_*`` of the meta ε, ...), without env, policy or replay buffer.
+    """
+
+    policy: MetaPolicy
+    replay_buffer: DictReplayBuffer
+
+    def __init__(
+        self,
+        goal_space: spaces.Dict,
+        subgoal_names: list[str],
+        preconditions: np.ndarray,
+        mode: str,
+        mask_subgoals: bool,
+        net_arch: list[int],
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(
+            MetaPolicy,
+            None,  # type: ignore[arg-type]  # no env, as SB3's own load() builds a model
+            policy_kwargs={"net_arch": net_arch},
+            replay_buffer_kwargs={"handle_timeout_termination": False},
+            _init_setup_model=False,
+            **kwargs,
+        )
+        self.subgoal_names = subgoal_names
+        self.preconditions = preconditions
+        self.mode = mode
+        self.mask_subgoals = mask_subgoals
+        self.observation_space = meta_space(goal_space, len(subgoal_names))
+        self.action_space = spaces.Discrete(len(subgoal_names))
+        self.n_envs = 1  # of the replay buffer; step() takes HDQN's, for the target clock
+        self._setup_model()
+        self.exploration_rate = self.exploration_initial_eps
+        self.set_logger(Logger(folder=None, output_formats=[]))
+        self.open_transitions(0)
+
+    # ------------------------------------------------------------------ choosing
+    def allowed_subgoals(self, call: Callable[..., list[str]]) -> np.ndarray:
+        """The subgoals an env may be given now; ``call(method, *args)`` asks the env.
+
+        The planner's candidates (``"planner"``), else the current task's actions
+        applicable now (``mask_subgoals``), else all of them. The env is asked, not the
+        goal encoding: with a ``problem_fn`` the task changes with the layout, and an
+        action of the universe that this layout lacks cannot be set.
+        """
+        if self.mode == "planner":
+            return self._mask_of(call(keys.CANDIDATE_SUBGOALS))
+        if self.mask_subgoals:
+            mask = self._mask_of(call(keys.TASK_SUBGOALS, True))
+            if mask.any():
+                return mask
+        # Unmasked, or no applicable subgoal (a dead end): any action of the task will do.
+        return self._mask_of(call(keys.TASK_SUBGOALS, False))
+
+    def _mask_of(self, names: list[str]) -> np.ndarray:
+        allowed = set(names)
+        return np.array([name in allowed for name in self.subgoal_names], dtype=bool)
+
+    def predict_subgoal(
+        self,
+        observation: Mapping[str, np.ndarray],
+        mask: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> np.ndarray:
+        """The subgoal indices (into ``subgoal_names``) chosen for meta states.
+
+        :param observation: a meta state or a goal-augmented observation (its
+            ``desired_goal`` is ignored), single or batched.
+        :param mask: subgoals allowed (True), shape ``(n_subgoals,)`` or batched; default
+            those whose preconditions hold (``"learned"`` with ``mask_subgoals``) or all.
+        :param deterministic: greedy if True, else ε-greedy with the current ε.
+        :return: one index per observation (a 0-d array for a single one); -1 where the
+            mask allows nothing.
+        """
+        obs = {key: np.asarray(observation[key]) for key in META_KEYS}
+        single = obs[keys.ACHIEVED_GOAL].ndim == 1  # a vector, see check_goal_space
+        if single:
+            obs = {key: value[None] for key, value in obs.items()}
+        n, n_subgoals = obs[keys.ACHIEVED_GOAL].shape[0], len(self.subgoal_names)
+        if mask is None and self.mode == "learned" and self.mask_subgoals:
+            goals = obs[keys.ACHIEVED_GOAL]
+            mask = np.stack([precondition_mask(self.preconditions, goal) for goal in goals])
+            mask[~mask.any(axis=1)] = True
+        mask = np.ones((n, n_subgoals), dtype=bool) if mask is None else mask
+        mask = np.asarray(mask, dtype=bool).reshape(n, n_subgoals)
+        self.policy.set_training_mode(False)
+        obs_tensor, _ = self.policy.obs_to_tensor({**obs, MASK_KEY: mask.astype(np.float32)})
+        with th.no_grad():
+            q_values = self.q_net(obs_tensor).cpu().numpy()
+        choice = masked_choice(q_values, mask, self.exploration_rate, deterministic)
+        return choice[0] if single else choice
+
+    def choose_subgoal(
+        self, env: gym.Env, observation: dict[str, np.ndarray], deterministic: bool = True
+    ) -> tuple[dict[str, np.ndarray], str]:
+        """Choose and set the subgoal of a single env right after its reset.
+
+        :param env: a (non-vectorised) PlannerGuidedWrapper-wrapped env.
+        :param observation: the observation ``reset()`` returned.
+        :param deterministic: greedy choice if True.
+        :return: the observation with the chosen subgoal, and the subgoal's name (the
+            wrapper's own subgoal where no candidate was allowed).
+        """
+        mask = self.allowed_subgoals(lambda name, *args: env.get_wrapper_attr(name)(*args))
+        choice = int(self.predict_subgoal(observation, mask, deterministic=deterministic))
+        if choice < 0:
+            return observation, env.get_wrapper_attr(keys.SUBGOAL).name
+        name = self.subgoal_names[choice]
+        return env.get_wrapper_attr(keys.SET_SUBGOAL)(name), name
+
+    # ------------------------------------------------------------------ transitions
+    def open_transitions(self, n_envs: int) -> None:
+        """Forget the transitions in progress, one slot per env of HDQN's VecEnv."""
+        self._starts: list[dict[str, np.ndarray] | None] = [None] * n_envs
+        self._choices = np.full(n_envs, -1, dtype=np.int64)
+        self._returns = np.zeros(n_envs, dtype=np.float64)
+
+    def transitions_open(self, n_envs: int) -> bool:
+        """Whether every one of ``n_envs`` envs has a controller episode in progress."""
+        return len(self._starts) == n_envs and None not in self._starts
+
+    def begin(self, index: int, start: dict[str, np.ndarray], mask: np.ndarray) -> int:
+        """Choose the subgoal of env ``index``'s new controller episode (ε-greedy).
+
+        :param index: the env, in HDQN's VecEnv.
+        :param start: the meta state at the choice.
+        :param mask: the subgoals allowed there.
+        :return: the subgoal's index, or -1 where none is allowed.
+        """
+        choice = int(self.predict_subgoal(start, mask, deterministic=False))
+        self._starts[index] = {**start, MASK_KEY: mask.astype(np.float32)}
+        self._choices[index] = choice
+        self._returns[index] = 0.0
+        return choice
+
+    def add_reward(self, index: int, extrinsic_reward: float) -> None:
+        """Add a step's extrinsic reward to env ``index``'s controller episode."""
+        self._returns[index] += extrinsic_reward
+
+    def end(self, index: int, info: Mapping[str, Any], next_mask: np.ndarray) -> None:
+        """Store the transition of env ``index``'s controller episode, which has just ended.
+
+        ``s'`` is its last observation, the VecEnv's ``terminal_observation`` (not the
+        first one of the next episode, nor of a new game). The transition is terminal if
+        the game ended, not by a time limit. None is stored where no subgoal was chosen.
+
+        :param index: the env, in HDQN's VecEnv.
+        :param info: the info of the episode's last step.
+        :param next_mask: the subgoals allowed at the next choice, made at ``s'`` itself
+            if the game goes on.
+        """
+        start, terminal = self._starts[index], info.get("terminal_observation")
+        if start is None or self._choices[index] < 0 or terminal is None:
+            return
+        end = {key: np.asarray(terminal[key]) for key in META_KEYS}
+        game = info.get(keys.GAME_EPISODE)
+        if game is not None:  # the choices it would have had at s' (used if truncated)
+            next_mask = precondition_mask(self.preconditions, end[keys.ACHIEVED_GOAL])
+        truncated = bool(info.get("TimeLimit.truncated", False)) or bool(
+            game is not None and game.get("truncated", False)
+        )
+        self.replay_buffer.add(
+            {key: value[None] for key, value in start.items()},
+            {**{key: value[None] for key, value in end.items()}, MASK_KEY: next_mask[None]},
+            np.array([[self._choices[index]]]),
+            np.array([self._returns[index]], dtype=np.float32),
+            np.array([game is not None and not truncated]),
+            [{}],
+        )
+
+    # ------------------------------------------------------------------ learning
+    def step(self, progress_remaining: float, n_envs: int, logger: Logger) -> None:
+        """SB3's per-step update (target network, ε), after each step of HDQN's VecEnv.
+
+        :param progress_remaining: HDQN's progress, from 1 to 0, that anneals the meta ε.
+        :param n_envs: envs HDQN steps at once: ``target_update_interval`` counts env steps.
+        :param logger: HDQN's logger.
+        """
+        self._current_progress_remaining = progress_remaining
+        self.n_envs = n_envs
+        self._on_step()
+        self._report(logger)
+
+    def train_meta(self, gradient_steps: int, progress_remaining: float, logger: Logger) -> None:
+        """SB3's DQN update, once the buffer holds ``max(batch_size, learning_starts)``.
+
+        :param gradient_steps: meta gradient steps (none if 0).
+        :param progress_remaining: HDQN's progress, for the learning rate schedule.
+        :param logger: HDQN's logger.
+        """
+        size = self.replay_buffer.size()
+        if gradient_steps < 1 or size < max(self.batch_size, self.learning_starts, 1):
+            return
+        self._current_progress_remaining = progress_remaining
+        self.train(gradient_steps, self.batch_size)
+        logger.record("meta/transitions", size)
+        self._report(logger)
+
+    def _report(self, logger: Logger) -> None:
+        """Hand what SB3 logged here to HDQN's logger, under the meta-controller's names."""
+        own = self.logger
+        for key, value in own.name_to_value.items():
+            name = _LOG_NAMES.get(key, key.replace("train/", "meta/", 1))
+            logger.record(name, value, exclude=own.name_to_excluded.get(key))
+        own.dump()

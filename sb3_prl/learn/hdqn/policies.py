@@ -23,23 +23,33 @@ Two ways to read out the Q-values (``heads``):
     goal the mean of all heads. Subgoals that share a required fact (every move into
     the same cell) share its head, which is sound because a controller episode ends as
     soon as the symbolic state changes: what is left to learn is how to reach the fact.
+
+The meta-controller's :class:`MetaPolicy` values subgoals instead of actions, on the meta
+state (``observation`` and ``achieved_goal``), with the mask of the subgoals allowed there
+in its observation: its Q-network masks its own values, so that the TD target of SB3's
+DQN update maximises over the allowed subgoals only.
 """
 
 from __future__ import annotations
 
 from typing import Any, Literal
 
+import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.preprocessing import get_flattened_obs_dim, is_image_space
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, NatureCNN, create_mlp
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
-from stable_baselines3.dqn.policies import DQNPolicy, QNetwork
+from stable_baselines3.dqn.policies import DQNPolicy, MultiInputPolicy, QNetwork
 from torch import nn
+
+from sb3_prl.common import contract as keys
 
 Heads = Literal["single", "per_subgoal"]
 HEADS: tuple[str, ...] = ("single", "per_subgoal")
-GOAL_KEYS: tuple[str, ...] = ("observation", "achieved_goal", "desired_goal")
+GOAL_KEYS: tuple[str, ...] = (keys.OBSERVATION, keys.ACHIEVED_GOAL, keys.DESIRED_GOAL)
+META_KEYS: tuple[str, ...] = (keys.OBSERVATION, keys.ACHIEVED_GOAL)
+MASK_KEY = "subgoal_mask"
 
 
 def check_goal_space(observation_space: spaces.Space) -> spaces.Dict:
@@ -55,7 +65,7 @@ def check_goal_space(observation_space: spaces.Space) -> spaces.Dict:
             "HDQNPolicy needs a Dict observation space with exactly the keys "
             f"{list(GOAL_KEYS)} (wrap the env in PlannerGuidedWrapper); got {observation_space}"
         )
-    achieved, desired = observation_space["achieved_goal"], observation_space["desired_goal"]
+    achieved, desired = observation_space[keys.ACHIEVED_GOAL], observation_space[keys.DESIRED_GOAL]
     if not (isinstance(achieved, spaces.Box) and isinstance(desired, spaces.Box)):
         raise ValueError("achieved_goal and desired_goal must be Box spaces")
     if achieved.shape != desired.shape or len(desired.shape) != 1:
@@ -86,8 +96,8 @@ class GoalStateExtractor(BaseFeaturesExtractor):
         normalized_image: bool = False,
     ) -> None:
         check_goal_space(observation_space)
-        base_space = observation_space["observation"]
-        goal_shape = observation_space["desired_goal"].shape
+        base_space = observation_space[keys.OBSERVATION]
+        goal_shape = observation_space[keys.DESIRED_GOAL].shape
         assert goal_shape is not None  # check_goal_space: a vector
         goal_dim = int(goal_shape[0])
         self.is_image = is_image_space(base_space, normalized_image=normalized_image)
@@ -107,9 +117,9 @@ class GoalStateExtractor(BaseFeaturesExtractor):
     def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
         return th.cat(
             [
-                self.trunk(observations["observation"]),
-                th.flatten(observations["achieved_goal"], start_dim=1),
-                th.flatten(observations["desired_goal"], start_dim=1),
+                self.trunk(observations[keys.OBSERVATION]),
+                th.flatten(observations[keys.ACHIEVED_GOAL], start_dim=1),
+                th.flatten(observations[keys.DESIRED_GOAL], start_dim=1),
             ],
             dim=1,
         )
@@ -226,7 +236,7 @@ class HDQNPolicy(DQNPolicy):
             )
         if net_arch is None:
             normalized = (features_extractor_kwargs or {}).get("normalized_image", False)
-            image = is_image_space(observation_space["observation"], normalized_image=normalized)
+            image = is_image_space(observation_space[keys.OBSERVATION], normalized_image=normalized)
             net_arch = [256] if image else [64, 64]
         self.heads = heads  # read by make_q_net(), which DQNPolicy.__init__ calls
         super().__init__(
@@ -249,3 +259,66 @@ class HDQNPolicy(DQNPolicy):
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         return {**super()._get_constructor_parameters(), "heads": self.heads}
+
+
+def meta_space(goal_space: spaces.Dict, n_subgoals: int) -> spaces.Dict:
+    """The meta-controller's observations: the meta state, and which subgoals are allowed.
+
+    :param goal_space: PRL's goal-augmented Dict space, whose meta-state keys are kept.
+    :param n_subgoals: subgoals to choose among, one mask slot each (1: allowed).
+    """
+    mask = spaces.Box(0.0, 1.0, shape=(n_subgoals,), dtype=np.float32)
+    return spaces.Dict({**{key: goal_space[key] for key in META_KEYS}, MASK_KEY: mask})
+
+
+def masked_q_values(q_values: th.Tensor, mask: th.Tensor) -> th.Tensor:
+    """``-inf`` for the subgoals ``mask`` forbids; all 0 where it allows none (nothing is
+    left to choose there, so nothing is left to gain)."""
+    allowed = mask > 0.5
+    masked = q_values.masked_fill(~allowed, -th.inf)
+    return th.where(allowed.any(dim=1, keepdim=True), masked, th.zeros_like(q_values))
+
+
+class MaskedQNetwork(QNetwork):
+    """``Q(s, g)`` over subgoals ``g``, masked by the observation's ``subgoal_mask``."""
+
+    def forward(self, obs: PyTorchObs) -> th.Tensor:
+        assert isinstance(obs, dict)
+        return masked_q_values(super().forward(obs), obs[MASK_KEY])
+
+
+class MetaPolicy(MultiInputPolicy):
+    """The meta-controller's DQN policy: SB3's ``MultiInputPolicy`` on the meta state,
+    masked to the subgoals allowed (see the module docstring).
+
+    :param observation_space: :func:`meta_space`'s Dict; the mask is not a feature.
+    :param action_space: one action per subgoal.
+    :param lr_schedule: learning rate schedule.
+    :param kwargs: SB3 :class:`~stable_baselines3.dqn.policies.MultiInputPolicy`
+        arguments, e.g. ``net_arch``.
+    """
+
+    q_net: MaskedQNetwork
+    q_net_target: MaskedQNetwork
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        action_space: spaces.Discrete,
+        lr_schedule: Schedule,
+        **kwargs: Any,
+    ) -> None:
+        if MASK_KEY not in observation_space.spaces:
+            raise ValueError(f"MetaPolicy needs a {MASK_KEY!r} in its observations (meta_space)")
+        super().__init__(observation_space, action_space, lr_schedule, **kwargs)
+
+    def make_features_extractor(self) -> BaseFeaturesExtractor:
+        """The extractor of SB3's MultiInputPolicy over the meta state, the mask left out."""
+        assert isinstance(self.observation_space, spaces.Dict)
+        state = {k: space for k, space in self.observation_space.spaces.items() if k != MASK_KEY}
+        return self.features_extractor_class(spaces.Dict(state), **self.features_extractor_kwargs)
+
+    def make_q_net(self) -> MaskedQNetwork:
+        """SB3's Q-network of this policy, its values masked."""
+        net_args = self._update_features_extractor(self.net_args, features_extractor=None)
+        return MaskedQNetwork(**net_args).to(self.device)

@@ -1,0 +1,98 @@
+"""The benchmark scripts' command lines: one option per dataclass field, each with help.
+
+sb3_prl.run.script_args turns a script's ``Args`` dataclass into argparse options: the
+field's docstring (or comment) is the help line, a ``Literal`` gives choices, and a
+comma list is checked item by item. Every script of benchmarks/ reads its options so.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Literal
+
+import pytest
+
+from sb3_prl.run.script_args import build_parser, comma_list, parse_args
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+SCRIPTS = sorted(p.name for p in BENCHMARKS.glob("*.py") if p.name != "generalize.py")
+# generalize.py runs sb3_prl.run.generalize, whose options are the CLI's.
+
+
+@dataclass
+class Args:
+    steps: int = 1_000  # agent steps of training
+    obs: Literal["ram", "pixels"] = "ram"
+    """what the network sees"""
+    methods: str = comma_list("prl-eps", choices=("prl-eps", "dqn"))  # what learns
+    seeds: str = comma_list("0", item=int)  # one run per seed
+    fast: bool = False  # skip the final evaluation
+    sizes: tuple[int, ...] = (5, 6)  # grid sizes, 50% of them new
+    gamma: float | None = None  # None: the method's own
+
+
+@dataclass
+class Undocumented:
+    steps: int = 1_000
+
+
+def test_a_dataclass_becomes_a_command_line() -> None:
+    argv = ["--steps", "5", "--obs", "pixels", "--methods", "dqn,prl-eps", "--seeds", "3,4"]
+    argv += ["--fast", "--sizes", "8", "16", "--gamma", "0.9"]
+    args = parse_args(Args, argv)
+    assert args == Args(5, "pixels", "dqn,prl-eps", "3,4", True, (8, 16), 0.9)
+    assert parse_args(Args, []) == Args()  # the defaults
+
+
+def test_every_option_has_its_field_comment_or_docstring_as_help() -> None:
+    text = build_parser(Args, "Train things.\n\nMore about it.").format_help()
+    for line in ("agent steps of training", "what the network sees", "skip the final"):
+        assert line in text
+    assert "comma list of: prl-eps, dqn" in text and "{ram,pixels}" in text
+    assert "50% of them new" in text  # a % in a help line is text, not a format
+    assert "Train things." in text and "More about it" not in text
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--methods", "prl-eps,ppo"], "'ppo' (in 'prl-eps,ppo') is not one of: prl-eps, dqn"),
+        (["--seeds", "0,one"], "'one' (in '0,one') is not a valid int"),
+        (["--obs", "rgb"], "invalid choice: 'rgb'"),
+    ],
+)
+def test_a_bad_value_is_named_with_what_is_valid(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit):
+        parse_args(Args, argv)
+    assert message in capsys.readouterr().err
+
+
+def test_a_field_without_help_is_refused() -> None:
+    with pytest.raises(TypeError, match=r"Undocumented.steps has no help line"):
+        build_parser(Undocumented)
+
+
+def load(script: str) -> ModuleType:
+    """A script of benchmarks/, loaded by path (once) as a module."""
+    name = f"{Path(script).stem}_script_args"
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, BENCHMARKS / script)
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module  # dataclasses look their module up
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+@pytest.mark.parametrize("script", SCRIPTS)
+def test_every_benchmark_option_has_a_help_line(script: str) -> None:
+    parser = build_parser(load(script).Args)  # refuses a field without help
+    options = [action for action in parser._actions if action.dest != "help"]
+    assert options and all(action.help for action in options)
+    assert "parse_args(Args" in (BENCHMARKS / script).read_text()  # and reads them so
