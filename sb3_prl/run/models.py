@@ -165,14 +165,20 @@ def _plain_entry(path: Path, key: str) -> Any:
     return None if isinstance(item, dict) and ":serialized:" in item else item
 
 
-def _policy_reference(path: Path, raw: bytes | None, algo: type[BaseAlgorithm]) -> Any:
-    """The policy class the zip names, read statically: ``(module, name)`` of its pickle."""
+def _single_global(raw: bytes | None) -> tuple[str, str] | None:
+    """The one ``(module, name)`` a pickled class reference names, read statically."""
     if raw is None:
         return None
     refs = pickled_globals(raw)
-    if len(refs) != 1:
+    return next(iter(refs)) if len(refs) == 1 else None
+
+
+def _policy_reference(path: Path, raw: bytes | None, algo: type[BaseAlgorithm]) -> Any:
+    """The policy class the zip names, read statically: ``(module, name)`` of its pickle."""
+    named = _single_global(raw)
+    if named is None:
         return None
-    ((module, name),) = refs
+    module, name = named
     if name in algo.policy_aliases and algo.policy_aliases[name].__module__ == module:
         return name
     if module.startswith(("stable_baselines3.", "sb3_prl.", "sb3_contrib.")):
@@ -191,12 +197,10 @@ def _buffer_reference(raw: bytes | None) -> type | None:
     """The replay buffer class the zip names, read statically, if it is a buffer of an
     installed library: the model is rebuilt with it (a 3-step buffer's ``n_steps``
     means nothing to SB3's own)."""
-    if raw is None:
+    named = _single_global(raw)
+    if named is None:
         return None
-    refs = pickled_globals(raw)
-    if len(refs) != 1:
-        return None
-    ((module, name),) = refs
+    module, name = named
     if not module.startswith(("stable_baselines3.", "sb3_prl.", "sb3_contrib.")):
         return None
     found = getattr(importlib.import_module(module), name, None)

@@ -111,7 +111,12 @@ def zoo_entry(
     env_id: str, algo: str = "dqn", conf: str | Path | None = None
 ) -> tuple[dict[str, Any] | None, Path]:
     """The env's entry in ``conf`` (a YAML of rl-zoo's format; default the shipped
-    ``zoo_configs/<algo>.yml``), None if it has none, and that file."""
+    ``zoo_configs/<algo>.yml``, then the file of the algorithm it builds on, such as
+    ``dqn.yml`` for ``prl_dqn``), None if it has none, and that file."""
+    if conf is None and algo in CONFIG_FILE_OF:
+        own, path = zoo_entry(env_id, algo, zoo_configs_root() / f"{algo}.yml")
+        if own is not None:
+            return own, path
     path = (
         Path(conf)
         if conf is not None

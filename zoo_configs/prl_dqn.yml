@@ -1,0 +1,29 @@
+# Hyperparameters for sb3_prl.PRLDQN (`--algo prl_dqn`: DQN with ε per subgoal) where they
+# differ from dqn.yml's; an env with no entry here uses its dqn.yml entry.
+#   sb3-prl train --algo prl_dqn --env sb3_prl/MontezumaRevenge-PRL-v0
+#   sb3-prl zoo train --algo prl_dqn --env sb3_prl/MontezumaRevenge-PRL-v0 -conf zoo_configs/prl_dqn.yml
+
+# Montezuma's Revenge, room 1: the recipe that opens the door under the standard protocol
+# (no restores; docs/results.md, "Montezuma ablation"): ε per subgoal, terminal subgoal
+# timeouts, 3-step returns and γ 0.95.
+sb3_prl/MontezumaRevenge-PRL-v0:
+  env_kwargs:
+    scale_ram: true
+    max_subgoal_steps: 200
+    timeout_terminates: true     # a subgoal's step limit is a failure, not a truncation
+  policy: MultiInputPolicy
+  n_timesteps: !!float 1e6
+  learning_rate: !!float 1e-4
+  buffer_size: 200000
+  learning_starts: 10000
+  batch_size: 64
+  gamma: 0.95                    # the no-op gap (1 - γ)·V is 5x wider than at 0.99
+  train_freq: 4
+  target_update_interval: 2000
+  exploration_fraction: 0.2
+  exploration_final_eps: 0.05
+  policy_kwargs: "dict(net_arch=[256, 256])"
+  replay_buffer_class: sb3_prl.learn.buffers.DictNStepReplayBuffer
+  replay_buffer_kwargs: "dict(n_steps=3, gamma=0.95)"
+  subgoal_exploration:
+    anneal_attempts: 500
