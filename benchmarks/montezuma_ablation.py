@@ -68,6 +68,33 @@ def _at(curve: list[tuple[int, float]], step: int) -> float | None:
     return next((rate for s, rate in curve if s == step), None)
 
 
+def stability(curve: list[tuple[int, float]]) -> tuple[int | None, float | None]:
+    """Issue's test of a stable policy: the step of the third 10-game evaluation in a row
+    at >= 90%, and the lowest evaluation after it (stable when that is >= 70%)."""
+    run = 0
+    for i, (step, rate) in enumerate(curve):
+        run = run + 1 if rate >= 0.9 else 0
+        if run == 3:
+            after = [r for _, r in curve[i + 1 :]]
+            return step, (min(after) if after else None)
+    return None, None
+
+
+def games_to_average(out: Path, name: str, seed: int, target: float = 400.0) -> int | None:
+    """The paper's Figure 5 measure: the game at which the 100-game training average
+    first reaches ``target``."""
+    path = out / f"{name}_s{seed}_games.csv"
+    if not path.is_file():
+        return None
+    with path.open() as handle:
+        rewards = [float(r["reward"]) for r in csv.DictReader(handle)]
+    for i in range(len(rewards)):
+        window = rewards[max(0, i - 99) : i + 1]
+        if sum(window) / len(window) >= target:
+            return i + 1
+    return None
+
+
 def seed_record(out: Path, name: str, seed: int) -> dict[str, Any] | None:
     path = out / f"{name}_s{seed}_eval.csv"
     if not path.is_file():
@@ -80,6 +107,9 @@ def seed_record(out: Path, name: str, seed: int) -> dict[str, Any] | None:
         "door_rate_250k": _at(curve, 250_000),
         "door_rate_500k": _at(curve, 500_000),
         "first_eval_at_90": first_90,
+        "third_eval_in_a_row_at_90": stability(curve)[0],
+        "lowest_eval_after_it": stability(curve)[1],
+        "games_to_400_average": games_to_average(out, name, seed),
         "weakest_skill": None,
     }
     final = out / f"{name}_s{seed}.json"
@@ -106,14 +136,20 @@ def main(args: Args) -> None:
     def pct(value: float | None) -> str:
         return "-" if value is None else f"{value:.0%}"
 
-    print(f"{'row':<60} {'seed':>4} {'reached':>8} {'250k':>5} {'500k':>5} {'>=90% at':>9}")
+    def num(value: int | None) -> str:
+        return "-" if value is None else str(value)
+
+    print(
+        f"{'row':<48} {'seed':>4} {'reached':>8} {'250k':>5} {'500k':>5} {'>=90% at':>9} "
+        f"{'3x90% at':>9} {'low after':>9} {'games to 400':>12}"
+    )
     for entry in table:
         for r in entry["seeds"]:
-            first = r["first_eval_at_90"]
             print(
-                f"{entry['row'][:60]:<60} {r['seed']:>4} {r['steps_reached']:>8} "
+                f"{entry['row'][:48]:<48} {r['seed']:>4} {r['steps_reached']:>8} "
                 f"{pct(r['door_rate_250k']):>5} {pct(r['door_rate_500k']):>5} "
-                f"{'-' if first is None else first:>9}"
+                f"{num(r['first_eval_at_90']):>9} {num(r['third_eval_in_a_row_at_90']):>9} "
+                f"{pct(r['lowest_eval_after_it']):>9} {num(r['games_to_400_average']):>12}"
             )
     record = {
         "note": "greedy door rate of 10 games from real resets every 25k steps, sticky "
