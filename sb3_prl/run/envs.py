@@ -120,15 +120,7 @@ def make_env(
     ``imports`` decides which modules the config may import (a model from elsewhere).
     """
     import_gym_packages(list(config.gym_packages), imports)
-    own = config.env_kwargs
-    if not imports.trust:  # a config from elsewhere names no file of yours
-        own, dropped = confine_env_kwargs(own, imports.source or "config")
-        if dropped:
-            warnings.warn(
-                f"{imports.source}: env_kwargs {dropped} name files and are ignored in a "
-                "model from elsewhere (pass them yourself, or --trust)",
-                stacklevel=2,
-            )
+    own = _confined(config.env_kwargs, imports, "env_kwargs")
     kwargs = {**own, **extra}
     imports.check_strings(kwargs, "env_kwargs")
     imports.check_strings(config.env_id, "env id")
@@ -151,6 +143,21 @@ def make_env(
     if find_prl_wrapper(env) is not None and _find_wrapper(env, GameStatistics) is None:
         env = GameStatistics(env)
     return env
+
+
+def _confined(kwargs: dict[str, Any], imports: ImportPolicy, what: str) -> dict[str, Any]:
+    """``kwargs`` of a config from elsewhere with the files they name dropped (said in a
+    warning); a trusted config's as they are."""
+    if imports.trust:
+        return kwargs
+    kept, dropped = confine_env_kwargs(kwargs, imports.source or "config")
+    if dropped:
+        warnings.warn(
+            f"{imports.source}: {what} {dropped} name files and are ignored in a model "
+            "from elsewhere (pass them yourself, or --trust)",
+            stacklevel=3,
+        )
+    return kept
 
 
 def folder_pddl(folder: Path) -> tuple[str, str]:
@@ -242,14 +249,7 @@ def apply_env_wrappers(
     over the PRL wrapper's own (a published model brings its files)."""
     for name, kwargs in wrapper_specs(spec):
         wrapper = policy.import_object(name, "env_wrapper")
-        if not policy.trust:
-            kwargs, dropped = confine_env_kwargs(kwargs, policy.source or "config")
-            if dropped:
-                warnings.warn(
-                    f"{policy.source}: env_wrapper {name} kwargs {dropped} name files and "
-                    "are ignored in a model from elsewhere",
-                    stacklevel=2,
-                )
+        kwargs = _confined(kwargs, policy, f"env_wrapper {name} kwargs")
         policy.check_strings(kwargs, f"env_wrapper {name}")
         if (
             pddl is not None
