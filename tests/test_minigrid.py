@@ -11,7 +11,6 @@ some controller can learn.
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
 import subprocess
 import sys
@@ -23,6 +22,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+from benchmark_scripts import load_script
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from minigrid.core.constants import OBJECT_TO_IDX
 from minigrid.core.world_object import Key
@@ -679,15 +679,7 @@ def test_records_of_methods_this_version_lacks_are_kept(tmp_path: Any) -> None:
 def doorkey_loops_benchmark() -> ModuleType:
     """benchmarks/doorkey_loops.py, the loop finder: a script (its own analysis, no library
     code), loaded once by path from the checkout."""
-    name = "doorkey_loops_benchmark"
-    if name not in sys.modules:
-        path = ROOT / "benchmarks" / "doorkey_loops.py"
-        spec = importlib.util.spec_from_file_location(name, path)
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
+    return load_script("doorkey_loops.py", "doorkey_loops_benchmark")
 
 
 class TurnsBackAndForth:

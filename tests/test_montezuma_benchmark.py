@@ -3,15 +3,14 @@ after the final evaluation can fail."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from dataclasses import asdict
 from pathlib import Path
 from types import ModuleType, SimpleNamespace
 from typing import Any
 
 import pytest
+from benchmark_scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -19,14 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def montezuma() -> ModuleType:
     """The benchmark is a script, not a package module: load it by path, once."""
-    if "montezuma_benchmark" not in sys.modules:
-        path = ROOT / "benchmarks" / "montezuma.py"
-        spec = importlib.util.spec_from_file_location("montezuma_benchmark", path)
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["montezuma_benchmark"] = module  # dataclasses look their module up
-        spec.loader.exec_module(module)
-    return sys.modules["montezuma_benchmark"]
+    return load_script("montezuma.py", "montezuma_benchmark")
 
 
 def test_portable_makes_checkout_paths_relative_and_leaves_a_sibling_alone(

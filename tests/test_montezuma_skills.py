@@ -9,10 +9,8 @@ ends the game still leaves the next attempt at the same start.
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import json
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
@@ -20,6 +18,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from benchmark_scripts import load_script
 
 pytest.importorskip("ale_py")
 
@@ -30,14 +29,7 @@ ALTERNATE = [3, 4] * 10  # RIGHT, LEFT, ...: a repeated previous action shows at
 @pytest.fixture(scope="module")
 def harness() -> ModuleType:
     """The benchmark is a script, not a package module: load it by path, once."""
-    if "montezuma_skills" not in sys.modules:
-        path = ROOT / "benchmarks" / "montezuma_skills.py"
-        spec = importlib.util.spec_from_file_location("montezuma_skills", path)
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["montezuma_skills"] = module  # dataclasses look their module up
-        spec.loader.exec_module(module)
-    return sys.modules["montezuma_skills"]
+    return load_script("montezuma_skills.py", "montezuma_skills")
 
 
 @pytest.fixture(scope="module")

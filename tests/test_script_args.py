@@ -7,14 +7,13 @@ comma list is checked item by item. Every script of benchmarks/ reads its option
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 from typing import Literal
 
 import pytest
+from benchmark_scripts import load_script
 
 from sb3_prl.run.script_args import build_parser, comma_list, parse_args
 
@@ -80,14 +79,7 @@ def test_a_field_without_help_is_refused() -> None:
 
 def load(script: str) -> ModuleType:
     """A script of benchmarks/, loaded by path (once) as a module."""
-    name = f"{Path(script).stem}_script_args"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, BENCHMARKS / script)
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module  # dataclasses look their module up
-        spec.loader.exec_module(module)
-    return sys.modules[name]
+    return load_script(script, f"{Path(script).stem}_script_args")
 
 
 @pytest.mark.parametrize("script", SCRIPTS)

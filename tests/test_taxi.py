@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 from types import ModuleType
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from benchmark_scripts import load_script
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
@@ -35,14 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def load_benchmark() -> ModuleType:
     """benchmarks/taxi.py is a script, not a package module: load it by path, once."""
-    if "taxi_benchmark" not in sys.modules:
-        path = ROOT / "benchmarks" / "taxi.py"
-        spec = importlib.util.spec_from_file_location("taxi_benchmark", path)
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        sys.modules["taxi_benchmark"] = module  # dataclasses look their module up
-        spec.loader.exec_module(module)
-    return sys.modules["taxi_benchmark"]
+    return load_script("taxi.py", "taxi_benchmark")
 
 
 def taxi_at(row: int, column: int, passenger: int, destination: int) -> gym.Env:

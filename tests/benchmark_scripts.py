@@ -1,0 +1,22 @@
+"""Benchmark scripts are not package modules: tests load them by path, once each."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def load_script(script: str, name: str) -> ModuleType:
+    """``benchmarks/<script>`` as the module ``name`` (kept in sys.modules: dataclasses
+    look their module up there)."""
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, BENCHMARKS / script)
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[name]
