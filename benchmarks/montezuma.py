@@ -91,6 +91,9 @@ class Args:
     """curriculum: restore subgoals of real-reset plans, or all subgoals"""
     timeout_terminates: bool = False  # a subgoal timeout is a failure, not a truncation
     n_steps: int = 1  # n-step returns (sb3_prl.buffers.DictNStepReplayBuffer) when > 1
+    double_q: bool = False  # prl-eps: Double DQN targets (PRLDQN(double_q=True))
+    target_update_interval: int = 2_000  # agent steps between two target-network copies
+    keep_eval_models: bool = False  # save the model at every point of the curve, to replay dips
     step_penalty: float = 0.0  # PRL methods: subtracted from the intrinsic reward every step
     eval_freq: int = 25_000  # agent steps between two points of the greedy curve
     eval_games: int = 10  # greedy games per point of the curve
@@ -144,7 +147,7 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         "batch_size": args.batch_size,
         "gamma": args.gamma,
         "train_freq": 4,
-        "target_update_interval": 2_000,
+        "target_update_interval": args.target_update_interval,
         "exploration_fraction": args.exploration_fraction,
         "exploration_final_eps": args.exploration_final_eps,
         "seed": seed,
@@ -158,7 +161,13 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         hyper["replay_buffer_kwargs"] = {"n_steps": args.n_steps, "gamma": args.gamma}
     if method == "prl-eps":
         exploration = {"anneal_attempts": args.anneal_attempts, "anneal_on": args.anneal_on}
-        return PRLDQN("MultiInputPolicy", env, subgoal_exploration=exploration, **hyper)
+        return PRLDQN(
+            "MultiInputPolicy",
+            env,
+            subgoal_exploration=exploration,
+            double_q=args.double_q,
+            **hyper,
+        )
     if method in ("prl-dqn", "dqn"):
         return DQN("MultiInputPolicy", env, **hyper)
     from sb3_prl.hdqn import HDQN
@@ -223,8 +232,12 @@ class Progress(BaseCallback):
             "mean_reward": result.mean_reward,
             "subgoals_per_game": reached_per_game(result),
         }
-        self.curve.append(point)
+        self.curve.append({**point, "subgoal_success": result.subgoal_success})
         self.model.save(self.out / f"{self.run}_model.zip")  # the latest policy, for replays
+        if self.args.keep_eval_models:
+            kept = self.out / f"{self.run}_models"
+            kept.mkdir(exist_ok=True)
+            self.model.save(kept / f"step_{self.num_timesteps}.zip")
         wall = round(time.perf_counter() - self.start)
         self.evals.writerow(
             [self.num_timesteps, self.args.eval_games, *list(point.values())[1:], wall]

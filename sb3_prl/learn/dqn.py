@@ -1,8 +1,9 @@
-"""PRLDQN: SB3's DQN with exploration per subgoal, for PRL-wrapped envs.
+"""PRLDQN: SB3's DQN with exploration per subgoal (and Double DQN targets), for PRL envs.
 
 Stock ``DQN`` trains on a PRL env unchanged; this subclass only replaces its one global
-ε schedule by :class:`~sb3_prl.learn.exploration.SubgoalExploration` when asked to. Everything
-else (buffers, targets, save/load, callbacks) is SB3's own.
+ε schedule by :class:`~sb3_prl.learn.exploration.SubgoalExploration` when asked to, and
+its max-over-target bootstrap by Double DQN's (van Hasselt et al. 2016) when asked to.
+Everything else (buffers, save/load, callbacks) is SB3's own.
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import torch as th
+from torch.nn import functional as F
 from gymnasium import spaces
 from stable_baselines3 import DQN
 
@@ -29,6 +32,10 @@ class PRLDQN(DQN):
 
     :param subgoal_exploration: a :class:`SubgoalExploration`, or the keyword
         arguments of one (YAML configs), or None.
+    :param double_q: bootstrap with the target network's value of the online network's
+        greedy action (Double DQN), not the target network's own max. The max of noisy
+        estimates is biased upwards, and with subgoal-conditioned values that bias lets
+        one subgoal's inflated values leak into the next through the bootstrap.
     :param kwargs: :class:`stable_baselines3.DQN`'s arguments.
     """
 
@@ -36,8 +43,10 @@ class PRLDQN(DQN):
         self,
         *args: Any,
         subgoal_exploration: SubgoalExploration | dict[str, Any] | None = None,
+        double_q: bool = False,
         **kwargs: Any,
     ) -> None:
+        self.double_q = double_q
         if isinstance(subgoal_exploration, dict):
             subgoal_exploration = SubgoalExploration(**subgoal_exploration)
         self.subgoal_exploration = subgoal_exploration
@@ -96,3 +105,29 @@ class PRLDQN(DQN):
         super()._on_step()
         self.exploration_rate = rate
         self.logger.record("rollout/exploration_rate", rate)
+
+    def train(self, gradient_steps: int, batch_size: int = 100) -> None:
+        """SB3's DQN update; with ``double_q`` the bootstrap is Double DQN's."""
+        if not self.double_q:
+            super().train(gradient_steps, batch_size)
+            return
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        losses = []
+        for _ in range(gradient_steps):
+            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            discounts = data.discounts if data.discounts is not None else self.gamma
+            with th.no_grad():
+                greedy = self.q_net(data.next_observations).argmax(dim=1, keepdim=True)
+                next_q = th.gather(self.q_net_target(data.next_observations), 1, greedy)
+                target = data.rewards + (1 - data.dones) * discounts * next_q
+            current = th.gather(self.q_net(data.observations), 1, data.actions.long())
+            loss = F.smooth_l1_loss(current, target)
+            losses.append(loss.item())
+            self.policy.optimizer.zero_grad()
+            loss.backward()
+            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            self.policy.optimizer.step()
+        self._n_updates += gradient_steps
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/loss", float(np.mean(losses)))
