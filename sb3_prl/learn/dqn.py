@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 import torch as th
-from torch.nn import functional as F
 from gymnasium import spaces
 from stable_baselines3 import DQN
+from torch.nn import functional as F
 
 from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
