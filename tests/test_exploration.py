@@ -107,6 +107,31 @@ def test_prl_dqn_acts_at_random_where_its_subgoal_explores_and_greedily_where_no
     assert {int(model.predict(obs)[0]) for _ in range(50)} == {int(greedy)}
 
 
+def test_a_random_action_costs_no_forward_pass_as_in_dqn() -> None:
+    """Like DQN.predict, PRLDQN only runs the network for the envs that act greedily."""
+    env = make_keydoor_prl_env()
+    model = PRLDQN("MultiInputPolicy", env, subgoal_exploration={}, seed=0)
+    obs, _ = env.reset(seed=0)
+    batch = {key: value[None] for key, value in obs.items()}
+    calls: list[int] = []
+    forward = model.policy.predict
+
+    def counted(*args, **kwargs):  # type: ignore[no-untyped-def]
+        calls.append(1)
+        return forward(*args, **kwargs)
+
+    model.policy.predict = counted  # type: ignore[method-assign]
+    for _ in range(20):  # ε = 1 before any attempt: every action is random
+        assert model.predict(obs)[0].shape == ()
+        assert model.predict(batch)[0].shape == (1,)
+    assert calls == []
+    for _ in range(10):
+        model.subgoal_exploration.record(obs["desired_goal"], True)
+    model.predict(obs)
+    model.predict(batch)
+    assert len(calls) == 2
+
+
 def test_prl_dqn_refuses_an_env_without_desired_goals() -> None:
     with pytest.raises(ValueError, match="desired_goal"):
         PRLDQN("MlpPolicy", KeyDoorEnv(), subgoal_exploration={})

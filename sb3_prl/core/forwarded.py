@@ -9,21 +9,15 @@ the value, read and written there, so an old name and its piece can never disagr
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
-from pathlib import Path
 from typing import Any, Generic, TypeVar, cast, overload
-
-import numpy as np
 
 from sb3_prl.core.games import GameBook
 from sb3_prl.core.goals import GoalEncoding
-from sb3_prl.core.reward import RewardMode, SubgoalReward
-from sb3_prl.planning import GroundedTask, Planner, PlanTracker, State
-from sb3_prl.planning.layouts import LayoutTasks
-from sb3_prl.planning.subgoals import Subgoal, SubgoalFn, SubgoalSource
+from sb3_prl.core.reward import SubgoalReward
+from sb3_prl.planning.subgoals import SubgoalSource
 
 T = TypeVar("T")
-GoalFn = Callable[[np.ndarray, np.ndarray, Any], np.ndarray]
+C = TypeVar("C")
 
 
 class Forward(Generic[T]):
@@ -52,47 +46,46 @@ class Forward(Generic[T]):
         setattr(getattr(obj, self.piece), self.name, value)
 
 
+# The old names, by the piece that owns each one now (``old:new`` where the piece's own
+# name differs). SubgoalSource: the task planned on now (a layout's), its plan, U, the
+# layout tasks grounded so far, the subgoal of the attempt in progress and W(s) of the
+# latest observation. GoalEncoding: the facts of the goal vectors' slots and the goal
+# vectors. SubgoalReward: the one reward formula and GoalEnv's API, as HER calls it.
+# GameBook: the game in progress.
+FORWARDED: dict[str, tuple[str, ...]] = {
+    "source": (
+        "task", "tracker", "planner", "layouts", "domain_file", "problem_file", "subgoal_fn",
+        "on_unsolvable", "cache_size", "task_cache_size", "max_subgoal_steps", "groundings",
+        "subgoals_reached", "subgoal", "state", "hindsight_subgoals", "candidate_subgoals",
+        "task_subgoals",
+    ),
+    "encoding": ("facts", "encode_state", "encode_subgoal"),
+    "reward": (
+        "reward_mode:mode", "intrinsic_weight", "extrinsic_weight", "step_penalty",
+        "deviation_penalty", "timeout_terminates", "compute_reward", "compute_terminated",
+        "compute_truncated",
+    ),
+    "games": ("max_game_steps", "_game_length:length"),
+}  # fmt: skip
+
+
+def forward_names(cls: type[C]) -> type[C]:
+    """Give ``cls`` a :class:`Forward` for every old name in :data:`FORWARDED`.
+
+    One loop over one table, so that the list of old names is data, read in one place.
+    """
+    for piece, names in FORWARDED.items():
+        for entry in names:
+            old, _, new = entry.partition(":")
+            setattr(cls, old, Forward[Any](piece, new or old))
+    return cls
+
+
+@forward_names
 class ForwardedNames:
-    """The pieces of a PRL wrapper, and the old names of what they own."""
+    """The pieces of a PRL wrapper, and (from :data:`FORWARDED`) the old names of what they own."""
 
     source: SubgoalSource
     encoding: GoalEncoding
     reward: SubgoalReward
     games: GameBook
-
-    # SubgoalSource: the task, its plan, U and the attempt in progress
-    task = Forward[GroundedTask]("source")  # the task planned on now (a layout's)
-    tracker = Forward[PlanTracker]("source")
-    planner = Forward[Planner]("source")
-    layouts = Forward[LayoutTasks]("source")
-    domain_file = Forward[Path]("source")
-    problem_file = Forward[Path]("source")
-    subgoal_fn = Forward[SubgoalFn]("source")
-    on_unsolvable = Forward[str]("source")
-    cache_size = Forward[int]("source")
-    task_cache_size = Forward[int]("source")
-    max_subgoal_steps = Forward[int]("source")
-    groundings = Forward[int]("source")  # layout tasks grounded so far
-    subgoals_reached = Forward[int]("source")
-    subgoal = Forward[Subgoal]("source")  # the subgoal of the attempt in progress
-    state = Forward[State]("source")  # W(s) of the latest observation
-    hindsight_subgoals = Forward[Callable[..., list[Subgoal]]]("source")
-    candidate_subgoals = Forward[Callable[[], list[str]]]("source")
-    task_subgoals = Forward[Callable[..., list[str]]]("source")
-    # GoalEncoding: the goal vectors
-    facts = Forward[tuple[str, ...]]("encoding")  # the facts of the goal vectors' slots
-    encode_state = Forward[Callable[[Iterable[str]], np.ndarray]]("encoding")
-    encode_subgoal = Forward[Callable[[Subgoal], np.ndarray]]("encoding")
-    # SubgoalReward: the one reward formula and GoalEnv's API, as HER calls it
-    reward_mode = Forward[RewardMode]("reward", "mode")
-    intrinsic_weight = Forward[float]("reward")
-    extrinsic_weight = Forward[float]("reward")
-    step_penalty = Forward[float]("reward")
-    deviation_penalty = Forward[float]("reward")
-    timeout_terminates = Forward[bool]("reward")
-    compute_reward = Forward[GoalFn]("reward")
-    compute_terminated = Forward[GoalFn]("reward")
-    compute_truncated = Forward[GoalFn]("reward")
-    # GameBook: the game in progress
-    max_game_steps = Forward[int | None]("games")
-    _game_length = Forward[int]("games", "length")

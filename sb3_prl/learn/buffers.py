@@ -155,21 +155,17 @@ class DictNStepReplayBuffer(DictReplayBuffer, NStepReplayBuffer):
                 rewards = np.asarray(infos[0][keys.HINDSIGHT_REWARDS])
                 self._relabel(length, np.asarray(goals), rewards)
 
-    def _store(
-        self,
-        obs: dict[str, np.ndarray],
-        next_obs: dict[str, np.ndarray],
-        action: np.ndarray,
-        reward: np.ndarray,
-        done: np.ndarray,
-        infos: list[dict[str, Any]],
-    ) -> None:
+    def _store(self, obs: dict[str, np.ndarray], *step: Any) -> None:
+        """Store one step with SB3's ``add`` (``step``: its arguments after ``obs``).
+
+        With ``goal_balanced``, the goal's id is noted first, for goal-balanced sampling.
+        """
         if self.goal_balanced:
             goals = np.asarray(obs[self.goal_key], dtype=np.float32).reshape(self.n_envs, -1)
             self.goal_ids[self.pos] = [
                 self._goal_index.setdefault(goal.tobytes(), len(self._goal_index)) for goal in goals
             ]
-        super().add(obs, next_obs, action, reward, done, infos)
+        super().add(obs, *step)
 
     def _relabel(self, length: int, goals: np.ndarray, rewards: np.ndarray) -> None:
         """Store the attempt that just ended again, once as a success of each goal."""

@@ -98,7 +98,7 @@ class SubgoalCurriculum(gym.Wrapper):
             raise ValueError(f"rehearsal must be in (0, 1], got {rehearsal}")
         if archive_size < 1 or window < 1:
             raise ValueError(f"archive_size and window must be >= 1, got {archive_size}, {window}")
-        if restore_prob > 0 and prl.max_game_steps is None and _has_emulator(prl):
+        if restore_prob > 0 and prl.games.max_game_steps is None and _has_emulator(prl):
             raise ValueError(
                 "restoring an ALE snapshot rewinds the emulator's frame counter, and with it "
                 "the game's time limit: give the PRL env max_game_steps= (e.g. 27000)"

@@ -69,13 +69,17 @@ class PRLDQN(DQN):
         if deterministic or self.subgoal_exploration is None:
             return super().predict(observation, state, episode_start, deterministic)
         assert isinstance(observation, dict)
-        action, state = self.policy.predict(observation, state, episode_start, True)
         goals = np.asarray(observation[keys.DESIRED_GOAL])
         eps = self.subgoal_exploration.epsilons(goals)
         self.exploration_rate = float(eps.mean())
         explore = np.random.rand(len(eps)) < eps
         if goals.ndim == 1:  # one observation, not a batch
-            return (np.array(self.action_space.sample()) if explore[0] else action), state
+            if explore[0]:  # as DQN.predict: no forward pass for a random action
+                return np.array(self.action_space.sample()), state
+            return self.policy.predict(observation, state, episode_start, True)
+        if explore.all():
+            return np.array([self.action_space.sample() for _ in explore]), state
+        action, state = self.policy.predict(observation, state, episode_start, True)
         for i in np.flatnonzero(explore):
             action[i] = self.action_space.sample()
         return action, state

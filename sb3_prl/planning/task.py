@@ -345,11 +345,8 @@ class GroundedTask:
     :param domain_file: path of the PDDL domain.
     :param problem_file: path of the PDDL problem: its objects, static facts and goal.
         Fluent facts in its ``:init`` only define :attr:`default_state`.
-    :param problem_text: the problem's text, when it was made in memory; ``problem_file``
-        then only names it in messages.
-    :param max_bytes: the largest PDDL text read; default :data:`MAX_PDDL_BYTES`.
-    :param max_depth: the deepest nesting of parentheses read; default
-        :data:`MAX_PDDL_DEPTH`.
+    :param problem_text, max_bytes, max_depth: the problem's text, when it was made in
+        memory, and the limits of what is read: see :func:`parse_problem`.
 
     ``facts`` is the fixed, sorted order of the grounded fluent facts: the goal encoding
     of the wrapper has one slot per fact in this order.

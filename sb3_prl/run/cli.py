@@ -230,7 +230,7 @@ def _success_means(env: Any) -> str:
     prl = find_prl_wrapper(env)
     if prl is None:
         return "games the env reports as is_success"
-    goal = " ".join(sorted(prl.task.goal))
+    goal = " ".join(sorted(prl.source.task.goal))
     return f"games that reach the planning goal {goal}"
 
 

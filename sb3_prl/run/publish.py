@@ -110,7 +110,7 @@ def build_model_repo(
                     f"{config.env_id} has no PlannerGuidedWrapper: nothing to publish"
                 )
             model = source.load(env, trust=trust)
-            task = prl.task
+            task = prl.source.task
             shutil.copy2(source.model_zip, staging / "model.zip")
             shutil.copy2(task.domain_file, staging / "domain.pddl")
             shutil.copy2(task.problem_file, staging / "problem.pddl")

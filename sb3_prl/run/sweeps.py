@@ -45,7 +45,7 @@ def configure_prl(env: Any, options: Mapping[str, Any]) -> None:
         if prl is None:
             raise ConfigError(f"prl_options need a PlannerGuidedWrapper in the env, got {sub}")
         for name, value in options.items():
-            if name == "intrinsic_reward" and prl.reward_mode == "extrinsic":
+            if name == "intrinsic_reward" and prl.reward.mode == "extrinsic":
                 continue  # the wrapper pays no intrinsic reward in that mode
             setattr(prl, PRL_OPTIONS[name], type(getattr(prl, PRL_OPTIONS[name]))(value))
 

@@ -7,7 +7,7 @@ evaluation. ``sb3-prl train`` is a thin shell over :func:`train`.
 The run's parts have a module each, and their names are importable from here too, as
 they always were: :mod:`~sb3_prl.run.config` (the config and its zoo defaults),
 :mod:`~sb3_prl.run.envs` (making the env), :mod:`~sb3_prl.run.models` (building and
-loading models) and :mod:`~sb3_prl.run.run_folder` (checkpoints, the lock).
+loading models), :mod:`~sb3_prl.run.run_folder` (checkpoints) and :mod:`~sb3_prl.run.lock`.
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ from sb3_prl.run.config import (
 )
 from sb3_prl.run.envs import factory_keywords, folder_pddl, import_gym_packages, make_env
 from sb3_prl.run.game_metrics import GameMetricsCallback
+from sb3_prl.run.lock import run_lock
 from sb3_prl.run.models import (
     ALGOS,
     ModelLoadError,
@@ -56,7 +57,6 @@ from sb3_prl.run.run_folder import (
     checkpoints,
     cut_monitor_logs,
     restart_monitor_log,
-    run_lock,
 )
 from sb3_prl.run.safe_load import TRUSTED
 
@@ -147,7 +147,7 @@ def train(
     :func:`~sb3_prl.run.run_folder.cut_monitor_logs`), so no step is counted twice.
 
     While it runs, ``runs/<name>.lock`` holds its PID: a second train of the same folder
-    is refused, ``force`` or not (:class:`~sb3_prl.run.run_folder.RunLockedError`). The
+    is refused, ``force`` or not (:class:`~sb3_prl.run.lock.RunLockedError`). The
     newest ``config.keep_checkpoints`` checkpoints are kept, each written atomically; one
     that cannot be written (a full disk) stops the run with a
     :class:`~sb3_prl.run.run_folder.CheckpointWriteError` and leaves the one before it whole.

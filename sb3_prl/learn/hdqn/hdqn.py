@@ -22,10 +22,9 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.dqn.policies import DQNPolicy
 
-from sb3_prl.common import contract as keys
 from sb3_prl.learn.dqn import PRLDQN
 from sb3_prl.learn.exploration import SubgoalExploration
-from sb3_prl.learn.hdqn.meta import MetaDQN, check_subgoal_env, meta_buffer_path, read_subgoals
+from sb3_prl.learn.hdqn.meta import MetaDQN, meta_buffer_path
 from sb3_prl.learn.hdqn.policies import (
     MASK_KEY,
     META_KEYS,
@@ -33,6 +32,7 @@ from sb3_prl.learn.hdqn.policies import (
     MetaPolicy,
     check_goal_space,
 )
+from sb3_prl.learn.hdqn.subgoals import check_subgoal_env, read_subgoals
 from sb3_prl.planning.task import normalize_fact
 
 SelfHDQN = TypeVar("SelfHDQN", bound="HDQN")
@@ -41,6 +41,13 @@ MetaMode = Literal["learned", "planner"]
 META_MODES: tuple[str, ...] = ("learned", "planner")
 METHOD_NAMES: dict[str, str] = {"learned": "h-dqn", "planner": "sorl-style"}
 __all__ = ["HDQN", "MASK_KEY", "META_KEYS", "META_MODES", "METHOD_NAMES"]
+# HDQN's attributes that its MetaDQN takes (as SB3 DQN's arguments, less "meta_"): the
+# meta-controller's own settings, and the controller's where both levels share one.
+META_DQN_SETTINGS = (
+    "meta_learning_rate", "meta_buffer_size", "meta_learning_starts", "meta_batch_size",
+    "tau", "meta_gamma", "meta_target_update_interval", "meta_exploration_fraction",
+    "meta_exploration_initial_eps", "meta_exploration_final_eps", "max_grad_norm", "device",
+)  # fmt: skip
 
 
 class HDQN(PRLDQN):
@@ -194,6 +201,7 @@ class HDQN(PRLDQN):
             self.subgoal_exploration = self._hdqn_exploration()
         super()._setup_model()
         assert isinstance(self.observation_space, spaces.Dict)
+        settings = {name.removeprefix("meta_"): getattr(self, name) for name in META_DQN_SETTINGS}
         self.meta_controller = MetaDQN(
             self.observation_space,
             self.subgoal_names,
@@ -201,18 +209,7 @@ class HDQN(PRLDQN):
             mode=self.meta,
             mask_subgoals=self.mask_subgoals,
             net_arch=self.meta_net_arch,
-            learning_rate=self.meta_learning_rate,
-            buffer_size=self.meta_buffer_size,
-            learning_starts=self.meta_learning_starts,
-            batch_size=self.meta_batch_size,
-            tau=self.tau,
-            gamma=self.meta_gamma,
-            target_update_interval=self.meta_target_update_interval,
-            exploration_fraction=self.meta_exploration_fraction,
-            exploration_initial_eps=self.meta_exploration_initial_eps,
-            exploration_final_eps=self.meta_exploration_final_eps,
-            max_grad_norm=self.max_grad_norm,
-            device=self.device,
+            **settings,
         )
         # Its clock is the controller's: a loaded model goes on with the ε it had reached
         # and the phase of its target updates.
@@ -241,20 +238,13 @@ class HDQN(PRLDQN):
             total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
         )
         if env_resets or not self.meta_controller.transitions_open(self.n_envs):
+            assert self.env is not None and isinstance(self._last_obs, dict)
             self.meta_controller.open_transitions(self.n_envs)
             for index in range(self.n_envs):
-                self._begin_controller_episode(index)
+                self.meta_controller.begin_in(self.env, index, self._last_obs)
         return result
 
     # ------------------------------------------------------------------ subgoal choice
-    def _valid_subgoals(self, index: int) -> np.ndarray:
-        """The subgoals env ``index`` may be given now, as a boolean mask."""
-        assert self.env is not None
-        env = self.env
-        return self.meta_controller.allowed_subgoals(
-            lambda name, *args: env.env_method(name, *args, indices=[index])[0]
-        )
-
     def predict_subgoal(
         self,
         observation: dict[str, np.ndarray],
@@ -266,35 +256,12 @@ class HDQN(PRLDQN):
         <sb3_prl.learn.hdqn.meta.MetaDQN.predict_subgoal>` for the arguments."""
         return self.meta_controller.predict_subgoal(observation, mask, deterministic)
 
-    def _begin_controller_episode(self, index: int, mask: np.ndarray | None = None) -> None:
-        """Let the meta-controller choose the subgoal of env ``index``'s new controller
-        episode, and set it in the env."""
-        assert self.env is not None and isinstance(self._last_obs, dict)
-        start = {key: np.array(self._last_obs[key][index]) for key in META_KEYS}
-        mask = self._valid_subgoals(index) if mask is None else mask
-        choice = self.meta_controller.begin(index, start, mask)
-        if choice >= 0:
-            name = self.subgoal_names[choice]
-            obs = self.env.env_method(keys.SET_SUBGOAL, name, indices=[index])[0]
-            # set_subgoal changes the desired goal only; the rest already went through
-            # the VecEnv's wrappers (an image transpose, say), so it is kept as it is.
-            self._last_obs[keys.DESIRED_GOAL][index] = obs[keys.DESIRED_GOAL]
-
     def choose_subgoal(
         self, env: gym.Env, observation: dict[str, np.ndarray], deterministic: bool = True
     ) -> tuple[dict[str, np.ndarray], str]:
-        """Let the meta-controller choose the subgoal of a single env right after its reset.
-
-        For game loops and evaluation outside :meth:`learn`: ``obs, _ = env.reset()``,
-        then ``obs, subgoal = model.choose_subgoal(env, obs)``, then the controller acts
-        (:func:`~sb3_prl.core.evaluation.evaluate_games` does this).
-
-        :param env: a (non-vectorised) PlannerGuidedWrapper-wrapped env.
-        :param observation: the observation ``reset()`` returned.
-        :param deterministic: greedy meta choice if True.
-        :return: the observation with the chosen subgoal, and the subgoal's name (the
-            wrapper's own subgoal where no candidate was allowed).
-        """
+        """Let the meta-controller choose the subgoal of a single env right after its reset,
+        in game loops outside :meth:`learn`: see :meth:`MetaDQN.choose_subgoal
+        <sb3_prl.learn.hdqn.meta.MetaDQN.choose_subgoal>`."""
         return self.meta_controller.choose_subgoal(env, observation, deterministic)
 
     def set_subgoal(
@@ -340,12 +307,8 @@ class HDQN(PRLDQN):
         infos: list[dict[str, Any]],
     ) -> None:
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
-        for index, info in enumerate(infos):
-            self.meta_controller.add_reward(index, float(info.get(keys.EXTRINSIC_REWARD, 0.0)))
-            if dones[index]:  # the next controller episode has begun (auto-reset)
-                next_mask = self._valid_subgoals(index)
-                self.meta_controller.end(index, info, next_mask)
-                self._begin_controller_episode(index, next_mask)
+        assert self.env is not None and isinstance(self._last_obs, dict)
+        self.meta_controller.after_step(self.env, self._last_obs, dones, infos)
 
     def _on_step(self) -> None:
         super()._on_step()  # the controller's target network, its ε logged
@@ -367,13 +330,9 @@ class HDQN(PRLDQN):
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfHDQN:
+        """SB3's DQN ``learn``, logged as ``HDQN`` by default."""
         return super().learn(
-            total_timesteps=total_timesteps,
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
+            total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar
         )
 
     # ------------------------------------------------------------------ save / load

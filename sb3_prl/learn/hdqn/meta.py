@@ -4,15 +4,15 @@
 the controller episodes of :class:`~sb3_prl.learn.hdqn.HDQN`'s envs. It decides which
 subgoals are allowed, chooses among them, collects each episode's transition from what
 HDQN tells it (episode begun, reward, episode ended), and learns on HDQN's clock.
-Its update is SB3's own. Beside it, the pure pieces: the check of the env it drives, the
-subgoal list and its preconditions as goal-slot masks, the masked ε-greedy choice, and
-where the meta replay buffer is saved. ``docs/hdqn.md`` tells the whole story.
+Its update is SB3's own. Beside it, the pure pieces: the preconditions as a mask of the
+subgoals allowed, the masked ε-greedy choice, and where the meta replay buffer is saved
+(the check of the env it drives and the subgoal list are in
+:mod:`~sb3_prl.learn.hdqn.subgoals`). ``docs/hdqn.md`` tells the whole story.
 """
 
 from __future__ import annotations
 
 import io
-import warnings
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -23,77 +23,18 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.logger import Logger
-from stable_baselines3.common.vec_env import VecEnv, unwrap_vec_normalize
+from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.dqn import DQN
 
 from sb3_prl.common import contract as keys
 from sb3_prl.learn.hdqn.policies import MASK_KEY, META_KEYS, MetaPolicy, meta_space
 
+# Moved to their own module; still importable from here.
+from sb3_prl.learn.hdqn.subgoals import check_subgoal_env as check_subgoal_env
+from sb3_prl.learn.hdqn.subgoals import read_subgoals as read_subgoals
+
 # SB3 logs the meta DQN's update under train/, as the controller's; HDQN logs it under meta/.
 _LOG_NAMES = {"rollout/exploration_rate": "rollout/meta_exploration_rate"}
-
-
-def check_subgoal_env(env: VecEnv) -> None:
-    """Refuse envs the meta-controller cannot drive, with what to do instead.
-
-    :param env: HDQN's VecEnv of PlannerGuidedWrapper envs, one controller episode per
-        subgoal (``end_on_subgoal``), rewarding the controller by the intrinsic reward.
-    """
-    if unwrap_vec_normalize(env) is not None:
-        raise ValueError(
-            "HDQN does not support VecNormalize: subgoals are set through env_method, "
-            "past the normalisation"
-        )
-    missing = [name for name in keys.SUBGOAL_ENV_MEMBERS if not env.has_attr(name)]
-    if missing:
-        raise TypeError(
-            f"HDQN needs a PlannerGuidedWrapper-wrapped env (it lacks {missing}), "
-            "e.g. gym.make('sb3_prl/KeyDoor-PRL-v0')"
-        )
-    if not all(env.get_attr("end_on_subgoal")):
-        raise ValueError(
-            "HDQN needs PlannerGuidedWrapper(end_on_subgoal=True): one controller "
-            "episode per subgoal, so that the meta-controller picks each one"
-        )
-    modes = set(env.get_attr("reward_mode"))
-    if modes != {"intrinsic"}:
-        warnings.warn(
-            f"the wrapper's reward_mode is {sorted(modes)}; h-DQN's controller learns "
-            "from the intrinsic reward alone (reward_mode='intrinsic'), the "
-            "meta-controller reads the extrinsic one from info either way",
-            UserWarning,
-            stacklevel=3,
-        )
-
-
-def read_subgoals(task: Any, subgoals: list[str] | None) -> tuple[list[str], np.ndarray]:
-    """The subgoal names (the task's spelling) and their preconditions as goal-slot masks.
-
-    :param task: the env's :class:`~sb3_prl.planning.GroundedTask`.
-    :param subgoals: ground action names in any case and spacing; None: all actions.
-    :raises ValueError: for names the task lacks, repeated names, or no action at all.
-    """
-    if subgoals is None:
-        names = [action.name for action in task.actions]
-    else:
-        found = [task.find_action(name) for name in subgoals]
-        unknown = [name for name, action in zip(subgoals, found, strict=True) if action is None]
-        if unknown:
-            example = task.actions[0].name if task.actions else "(none)"
-            raise ValueError(
-                f"no ground action(s) {unknown} in the domain; names look like {example!r}"
-            )
-        names = [action.name for action in found]
-        if len(set(names)) != len(names):
-            raise ValueError(f"subgoals repeat a name: {names}")
-    if not names:
-        raise ValueError("the domain has no ground actions to use as subgoals")
-    preconditions = np.zeros((len(names), len(task.facts)), dtype=np.float32)
-    for row, name in enumerate(names):
-        for fact in task.action_by_name[name].preconditions:
-            if fact in task.fact_index:
-                preconditions[row, task.fact_index[fact]] = 1.0
-    return names, preconditions
 
 
 def precondition_mask(preconditions: np.ndarray, achieved_goal: np.ndarray) -> np.ndarray:
@@ -244,9 +185,13 @@ class MetaDQN(DQN):
     ) -> tuple[dict[str, np.ndarray], str]:
         """Choose and set the subgoal of a single env right after its reset.
 
+        For game loops and evaluation outside HDQN's ``learn``: ``obs, _ = env.reset()``,
+        then ``obs, subgoal = model.choose_subgoal(env, obs)``, then the controller acts
+        (:func:`~sb3_prl.core.evaluation.evaluate_games` does this).
+
         :param env: a (non-vectorised) PlannerGuidedWrapper-wrapped env.
         :param observation: the observation ``reset()`` returned.
-        :param deterministic: greedy choice if True.
+        :param deterministic: greedy meta choice if True.
         :return: the observation with the chosen subgoal, and the subgoal's name (the
             wrapper's own subgoal where no candidate was allowed).
         """
@@ -256,6 +201,52 @@ class MetaDQN(DQN):
             return observation, env.get_wrapper_attr(keys.SUBGOAL).name
         name = self.subgoal_names[choice]
         return env.get_wrapper_attr(keys.SET_SUBGOAL)(name), name
+
+    # ------------------------------------------------------------------ HDQN's VecEnv
+    def allowed_in(self, env: VecEnv, index: int) -> np.ndarray:
+        """The subgoals env ``index`` of HDQN's VecEnv may be given now, as a boolean mask."""
+        return self.allowed_subgoals(
+            lambda name, *args: env.env_method(name, *args, indices=[index])[0]
+        )
+
+    def begin_in(
+        self,
+        env: VecEnv,
+        index: int,
+        last_obs: dict[str, np.ndarray],
+        mask: np.ndarray | None = None,
+    ) -> None:
+        """Choose the subgoal of env ``index``'s new controller episode, and set it in the env.
+
+        :param last_obs: HDQN's observation of all envs; env ``index``'s desired goal in it
+            becomes the chosen subgoal's.
+        :param mask: the subgoals allowed; default :meth:`allowed_in`'s.
+        """
+        start = {key: np.array(last_obs[key][index]) for key in META_KEYS}
+        mask = self.allowed_in(env, index) if mask is None else mask
+        choice = self.begin(index, start, mask)
+        if choice >= 0:
+            name = self.subgoal_names[choice]
+            obs = env.env_method(keys.SET_SUBGOAL, name, indices=[index])[0]
+            # set_subgoal changes the desired goal only; the rest already went through
+            # the VecEnv's wrappers (an image transpose, say), so it is kept as it is.
+            last_obs[keys.DESIRED_GOAL][index] = obs[keys.DESIRED_GOAL]
+
+    def after_step(
+        self,
+        env: VecEnv,
+        last_obs: dict[str, np.ndarray],
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """Take in one step of HDQN's VecEnv: every env's extrinsic reward, and where a
+        controller episode ended, its transition and the next episode's subgoal."""
+        for index, info in enumerate(infos):
+            self.add_reward(index, float(info.get(keys.EXTRINSIC_REWARD, 0.0)))
+            if dones[index]:  # the next controller episode has begun (auto-reset)
+                next_mask = self.allowed_in(env, index)
+                self.end(index, info, next_mask)
+                self.begin_in(env, index, last_obs, next_mask)
 
     # ------------------------------------------------------------------ transitions
     def open_transitions(self, n_envs: int) -> None:
