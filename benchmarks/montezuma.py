@@ -8,7 +8,9 @@ no restores (a curve of ``--eval-games`` games every ``--eval-freq`` steps, and
 
 Methods: ``prl-dqn`` (stock SB3 DQN on the PRL env), ``prl-eps`` (sb3_prl.PRLDQN: ε per
 subgoal), ``dqn`` (flat DQN, extrinsic reward, one game per episode), ``hdqn`` and
-``sorl-style`` (sb3_prl.HDQN, learned or planner-proposing meta-controller).
+``sorl-style`` (sb3_prl.HDQN, learned or planner-proposing meta-controller), and
+``ppo-rnd`` (flat PPO with sb3_prl.learn.rnd.RNDReward's novelty bonus, ``--ppo-envs``
+envs in one process: the flat exploration method a user would pick instead).
 Protocols: ``standard`` (every attempt follows the game) and ``curriculum``
 (sb3_prl.curriculum.SubgoalCurriculum: archived starts per subgoal; every step counts).
 
@@ -57,7 +59,8 @@ from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
 WINDOW = 100
-METHODS = ("prl-eps", "prl-dqn", "dqn", "hdqn", "sorl-style")
+METHODS = ("prl-eps", "prl-dqn", "dqn", "hdqn", "sorl-style", "ppo-rnd")
+FLAT = ("dqn", "ppo-rnd")  # extrinsic reward only, on the RAM observation alone
 PROTOCOLS = ("standard", "curriculum")
 EVAL_EPSILON = 0.05  # DQN's evaluation ε (Mnih et al., 2015), reported beside greedy
 
@@ -93,6 +96,8 @@ class Args:
     n_steps: int = 1  # n-step returns (sb3_prl.buffers.DictNStepReplayBuffer) when > 1
     double_q: bool = False  # prl-eps: Double DQN targets (PRLDQN(double_q=True))
     target_update_interval: int = 2_000  # agent steps between two target-network copies
+    ppo_envs: int = 8  # ppo-rnd: envs of its rollouts (one process, as DQN's one env)
+    rnd_coef: float = 1.0  # ppo-rnd: weight of the normalised novelty bonus
     keep_eval_models: bool = False  # save the model at every point of the curve, to replay dips
     step_penalty: float = 0.0  # PRL methods: subtracted from the intrinsic reward every step
     eval_freq: int = 25_000  # agent steps between two points of the greedy curve
@@ -119,10 +124,10 @@ def make_env(method: str, protocol: str, args: Args, *, evaluation: bool = False
         "max_subgoal_steps": args.max_subgoal_steps,
         "max_game_steps": args.eval_max_game_steps if evaluation else args.max_game_steps,
     }
-    if method != "dqn":
+    if method not in FLAT:
         common["timeout_terminates"] = args.timeout_terminates
         common["step_penalty"] = args.step_penalty
-    if method == "dqn":
+    if method in FLAT:
         # The same game and observation, extrinsic reward only, one game per episode;
         # the wrapper is kept only to end the game at the door as PRL's games end.
         env = make_montezuma_env(**common, reward_mode="extrinsic", end_on_subgoal=False)
@@ -170,6 +175,23 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         )
     if method in ("prl-dqn", "dqn"):
         return DQN("MultiInputPolicy", env, **hyper)
+    if method == "ppo-rnd":  # rl-zoo's Atari PPO settings, the same network and lr range
+        from stable_baselines3 import PPO
+
+        return PPO(
+            "MultiInputPolicy",
+            env,
+            n_steps=128,
+            batch_size=256,
+            n_epochs=4,
+            learning_rate=2.5e-4,
+            clip_range=0.1,
+            ent_coef=0.01,
+            gamma=args.gamma,
+            seed=seed,
+            device=args.device,
+            policy_kwargs=hyper["policy_kwargs"],
+        )
     from sb3_prl.hdqn import HDQN
 
     meta = "planner" if method == "sorl-style" else "learned"
@@ -296,6 +318,17 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
 
         env.close()
         env = SubprocVecEnv([partial(make_env, method, protocol, args)] * args.n_envs)
+    if method == "ppo-rnd":
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        from sb3_prl.learn.rnd import RNDReward
+
+        env.close()
+        env = RNDReward(
+            DummyVecEnv([partial(make_env, method, protocol, args)] * args.ppo_envs),
+            intrinsic_coef=args.rnd_coef,
+            seed=seed,
+        )
     eval_env = make_env(method, protocol, args, evaluation=True)
     eval_env.reset(seed=10_000 + seed)  # the eval games' own stream, apart from training
     model = make_model(method, env, args, seed)
@@ -349,7 +382,7 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
         "wall_s": round(time.perf_counter() - start, 1),
         "train_s": round(train_s, 1),
         "steps_per_s": round(args.steps / train_s, 1),
-        "subgoals": metrics.summary() if method != "dqn" else {},
+        "subgoals": metrics.summary() if method not in FLAT else {},
         "exploration": model.subgoal_exploration.summary() if method == "prl-eps" else {},
         "settings": portable(asdict(args)),
         "note": "eval: whole games from real resets, sticky actions on, no restores, a game "

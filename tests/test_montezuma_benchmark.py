@@ -99,7 +99,16 @@ def test_the_documented_command_line_keeps_its_meaning_and_its_record_keys(
     )
     stored = ROOT / "benchmarks/results/montezuma/prl-eps+tt+nstep3+ledges+g95_curriculum_s1.json"
     settings = json.loads(stored.read_text())["settings"]
-    assert montezuma.portable(asdict(args)).keys() == settings.keys()  # the record's keys
-    assert {k: type(v) for k, v in asdict(args).items()} == {
+    now = montezuma.portable(asdict(args))
+    added = {  # options newer than the stored run: their defaults are what it ran with
+        "double_q": False,
+        "target_update_interval": 2_000,
+        "keep_eval_models": False,
+        "ppo_envs": 8,
+        "rnd_coef": 1.0,
+    }
+    assert now.keys() == settings.keys() | added.keys()  # the record's keys
+    assert {k: now[k] for k in added} == added
+    assert {k: type(v) for k, v in now.items() if k in settings} == {
         k: type(v) for k, v in settings.items()
     }  # and their types: a comma list stays the string typed

@@ -56,8 +56,8 @@ FORWARDED: dict[str, tuple[str, ...]] = {
     "source": (
         "task", "tracker", "planner", "layouts", "domain_file", "problem_file", "subgoal_fn",
         "on_unsolvable", "cache_size", "task_cache_size", "max_subgoal_steps", "groundings",
-        "subgoals_reached", "subgoal", "state", "hindsight_subgoals", "candidate_subgoals",
-        "task_subgoals",
+        "subgoals_reached", "state", "hindsight_subgoals", "candidate_subgoals", "task_subgoals",
+        "subgoal",  # not a contract key: the attribute of the attempt in progress
     ),
     "encoding": ("facts", "encode_state", "encode_subgoal"),
     "reward": (
