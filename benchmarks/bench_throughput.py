@@ -2,8 +2,10 @@
 
 Every configuration trains the same DQN (same hyperparameters, one torch thread) for
 ``--steps`` steps, in turn, in one process, so the ratios compare like with like on a
-shared, noisy machine: run it with nothing else on the CPU. The ratio is the lever's
-steps/s over flat DQN's (the issue's floor: 0.9). Each configuration runs ``--repeats``
+shared, noisy machine: run it with nothing else on the CPU. The ratio is each
+configuration's steps/s over plain SB3 DQN's on ALE's own RAM Box with ``MlpPolicy``
+(``dqn-box``: the run a user would compare with; target 0.95). ``dqn`` is the same
+flat DQN on the PRL env's Dict of one key, which separates the Dict path's cost. Each configuration runs ``--repeats``
 times, interleaved, and the median is kept.
 
     python benchmarks/bench_throughput.py
@@ -26,22 +28,32 @@ import gymnasium as gym
 import torch
 from gymnasium.wrappers import FilterObservation
 from stable_baselines3 import DQN
+from stable_baselines3.common.monitor import Monitor
 
 from sb3_prl.common import contract as keys
 from sb3_prl.curriculum import SubgoalCurriculum
 from sb3_prl.dqn import PRLDQN
-from sb3_prl.envs.montezuma import make_montezuma_env
+from sb3_prl.envs.montezuma import make_montezuma_base_env, make_montezuma_env
 from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
-CONFIGS = ("dqn", "prl-dqn", "prl-eps", "prl-eps+curriculum", "prl-eps+curriculum+nstep")
+CONFIGS = (
+    "dqn-box",
+    "dqn",
+    "prl-dqn",
+    "prl-eps",
+    "prl-eps+nstep",
+    "prl-eps+curriculum",
+    "prl-eps+curriculum+nstep",
+)
+BASE = "dqn-box"  # the run a user compares with: SB3's DQN on ALE's own RAM Box
 
 
 @dataclass
 class Args:
     steps: int = 25_000  # training steps per configuration and repeat
     repeats: int = 3  # runs per configuration, interleaved; the median is kept
-    configs: str = comma_list(",".join(CONFIGS), choices=CONFIGS)  # "dqn" sets the ratio
+    configs: str = comma_list(",".join(CONFIGS), choices=CONFIGS)  # "dqn-box" sets the ratio
     out: str = str(RESULTS / "throughput.json")  # the JSON record
 
 
@@ -65,6 +77,11 @@ def prl_env(**kwargs: Any) -> gym.Env:
 def build(config: str) -> tuple[Callable[[], Any], str]:
     """A factory of the model of one configuration, and what it means."""
     parts = set(config.split("+"))
+    if config == "dqn-box":
+        return (
+            lambda: DQN("MlpPolicy", Monitor(make_montezuma_base_env(scale_ram=True)), **HYPER),
+            "plain SB3 DQN, MlpPolicy on ALE/MontezumaRevenge-v5's RAM Box, scaled to [0, 1]",
+        )
     if config == "dqn":
         return (
             lambda: DQN(
@@ -107,9 +124,9 @@ def main(args: Args) -> None:
             model.learn(args.steps)
             timings[config].append(args.steps / (time.perf_counter() - start))
             model.env.close()
-    base = statistics.median(timings["dqn"]) if "dqn" in timings else None
+    base = statistics.median(timings[BASE]) if BASE in timings else None
     records = []
-    print(f"{'config':<32}{'steps/s':>9}{'ratio to dqn':>14}")
+    print(f"{'config':<32}{'steps/s':>9}{'ratio to ' + BASE:>18}")
     for config in configs:
         rate = statistics.median(timings[config])
         ratio = rate / base if base else None
@@ -119,10 +136,10 @@ def main(args: Args) -> None:
                 "what": build(config)[1],
                 "steps_per_s": round(rate, 1),
                 "all_steps_per_s": [round(t, 1) for t in timings[config]],
-                "ratio_to_dqn": None if ratio is None else round(ratio, 3),
+                "ratio_to_dqn_box": None if ratio is None else round(ratio, 3),
             }
         )
-        print(f"{config:<32}{rate:>9.0f}{ratio if ratio else float('nan'):>14.2f}")
+        print(f"{config:<32}{rate:>9.0f}{ratio if ratio else float('nan'):>18.2f}")
     out = {
         "steps": args.steps,
         "repeats": args.repeats,
