@@ -5,8 +5,8 @@ Every configuration trains the same DQN (same hyperparameters, one torch thread)
 shared, noisy machine: run it with nothing else on the CPU. The ratio is each
 configuration's steps/s over plain SB3 DQN's on ALE's own RAM Box with ``MlpPolicy``
 (``dqn-box``: the run a user would compare with; target 0.95). ``dqn`` is the same
-flat DQN on the PRL env's Dict of one key, which separates the Dict path's cost. Each configuration runs ``--repeats``
-times, interleaved, and the median is kept.
+flat DQN on the PRL env's Dict of one key, which separates the Dict path's cost. Each
+configuration runs ``--repeats`` times, interleaved, and the median is kept.
 
     python benchmarks/bench_throughput.py
 

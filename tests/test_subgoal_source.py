@@ -99,3 +99,19 @@ def test_the_source_runs_where_gymnasium_and_numpy_are_not_installed() -> None:
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "(move c1-5 c1-4)"
+
+
+def test_a_vec_env_copies_no_plan_names_each_step() -> None:
+    """DummyVecEnv deep-copies every info: the plan's names are shared, not copied."""
+    import copy
+
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sb3_prl.envs.keydoor import make_keydoor_prl_env
+
+    venv = DummyVecEnv([make_keydoor_prl_env])
+    venv.reset()
+    _, _, _, infos = venv.step([0])
+    plan = infos[0]["plan"]
+    assert plan == list(plan) and len(plan) > 1  # still a list of the names
+    assert copy.deepcopy(infos)[0]["plan"] is plan

@@ -26,7 +26,7 @@ from typing import Any, Protocol, cast, runtime_checkable
 import gymnasium as gym
 
 from sb3_prl.planning import GroundedTask, Plan, PlanStatus, PlanTracker, State
-from sb3_prl.planning.subgoals import Subgoal, SubgoalSource
+from sb3_prl.planning.subgoals import PlanNames, Subgoal, SubgoalSource
 
 
 @runtime_checkable
@@ -193,6 +193,6 @@ def restore_game(
     )
     source.state, source.start_state = snapshot.state, snapshot.start_state
     source.subgoal = snapshot.subgoal
-    source.plan_names = list(snapshot.plan_names)
+    source.plan_names = PlanNames(snapshot.plan_names)
     source.steps = snapshot.subgoal_steps
     return copy.deepcopy(snapshot.obs), copy.deepcopy(snapshot.info)

@@ -104,6 +104,18 @@ class Progress(NamedTuple):
         return SubgoalOutcome.GAME_OVER if game_over else None
 
 
+class PlanNames(list[str]):
+    """The names of a plan's remaining actions, as every step's ``info["plan"]`` carries them.
+
+    A list, made anew for each attempt and never changed after, so a deep copy may share
+    it: SB3's ``DummyVecEnv`` deep-copies every step's infos, and copying ~20 names a
+    step was a measurable share of a training step's cost.
+    """
+
+    def __deepcopy__(self, memo: dict[int, object]) -> PlanNames:
+        return self
+
+
 class SubgoalSource:
     """The task, its plan and the attempt at the plan's next step.
 
@@ -154,7 +166,7 @@ class SubgoalSource:
         self.state: State = frozenset()
         self.start_state: State = frozenset()
         self.subgoal = Subgoal(self.task.goal)
-        self.plan_names: list[str] = []
+        self.plan_names: PlanNames = PlanNames()
         self.steps = 0
         self._known = frozenset(self.facts)
         self._warned_unsolvable = False
@@ -185,7 +197,7 @@ class SubgoalSource:
         else:
             subgoal = self.subgoal_of(action)
         self._begin(subgoal)
-        self.plan_names = [a.name for a in self.tracker.remaining]
+        self.plan_names = PlanNames(a.name for a in self.tracker.remaining)
         return subgoal
 
     def set_subgoal(self, subgoal: str | GroundAction | Subgoal) -> Subgoal:
