@@ -39,6 +39,12 @@ ROWS = [
         "--variant tt+nstep3+ledges+g95 --steps 1000000 --seeds S",
     ),
     (
+        "- curriculum, + Double DQN targets (a lever tried against the late dips)",
+        "prl-eps+tt+nstep3+ledges+g95+ddqn_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
+        "--double-q --variant tt+nstep3+ledges+g95+ddqn --steps 1000000 --seeds S",
+    ),
+    (
         "- gamma 0.95 (gamma 0.99)",
         "prl-eps+tt+nstep3+ledges_curriculum",
         "python benchmarks/montezuma.py --methods prl-eps --protocols curriculum "
