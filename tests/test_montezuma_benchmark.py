@@ -112,3 +112,28 @@ def test_the_documented_command_line_keeps_its_meaning_and_its_record_keys(
     assert {k: type(v) for k, v in now.items() if k in settings} == {
         k: type(v) for k, v in settings.items()
     }  # and their types: a comma list stays the string typed
+
+
+def test_each_point_of_the_curve_keeps_its_model_and_the_skills_it_shows(
+    montezuma: ModuleType, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """--keep-eval-models: what montezuma_dips.py replays to name the skill behind a dip."""
+    saved: list[str] = []
+    skills = {"(move start-platform rope)": 1.0, "(move rope right-ladder-top)": 0.25}
+    games = SimpleNamespace(
+        success_rate=0.0,
+        mean_reward=0.0,
+        subgoal_success=skills,
+        subgoal_attempts={"(move start-platform rope)": 4, "(move rope right-ladder-top)": 4},
+        n_games=4,
+    )
+    monkeypatch.setattr(montezuma, "evaluate_games", lambda *args, **kwargs: games)
+    args = montezuma.Args(keep_eval_models=True, out_dir=str(tmp_path))
+    progress = montezuma.Progress("run", args, None, tmp_path)
+    progress.model = SimpleNamespace(save=lambda path: saved.append(str(path)))
+    for step in (25_000, 50_000):
+        progress.num_timesteps = step
+        progress.evaluate()
+    assert saved[1::2] == [str(tmp_path / "run_models" / f"step_{s}.zip") for s in (25_000, 50_000)]
+    assert progress.curve[-1]["subgoal_success"] == skills
+    assert progress.curve[-1]["subgoals_per_game"] == 1.25  # (4 + 1) reached in 4 games
