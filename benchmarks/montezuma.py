@@ -254,7 +254,8 @@ class Progress(BaseCallback):
             "mean_reward": result.mean_reward,
             "subgoals_per_game": reached_per_game(result),
         }
-        self.curve.append({**point, "subgoal_success": result.subgoal_success})
+        skills = {"subgoal_success": result.subgoal_success}
+        self.curve.append({**point, **skills, "subgoal_attempts": result.subgoal_attempts})
         self.model.save(self.out / f"{self.run}_model.zip")  # the latest policy, for replays
         if self.args.keep_eval_models:
             kept = self.out / f"{self.run}_models"

@@ -136,4 +136,5 @@ def test_each_point_of_the_curve_keeps_its_model_and_the_skills_it_shows(
         progress.evaluate()
     assert saved[1::2] == [str(tmp_path / "run_models" / f"step_{s}.zip") for s in (25_000, 50_000)]
     assert progress.curve[-1]["subgoal_success"] == skills
+    assert progress.curve[-1]["subgoal_attempts"] == games.subgoal_attempts
     assert progress.curve[-1]["subgoals_per_game"] == 1.25  # (4 + 1) reached in 4 games
