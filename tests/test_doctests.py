@@ -22,6 +22,7 @@ MODULES = [
     "sb3_prl.exploration",
     "sb3_prl.planning.task",
     "sb3_prl.buffers",
+    "sb3_prl.learn.rnd",
 ]
 
 
