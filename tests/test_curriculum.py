@@ -144,6 +144,7 @@ def test_an_ale_game_needs_a_game_step_limit() -> None:
         SubgoalCurriculum(make_montezuma_env())
 
 
+@pytest.mark.slow  # about 15-35 s: CI runs it with -m slow
 def test_prl_dqn_learns_the_toy_from_curriculum_starts_judged_from_real_resets() -> None:
     env = SubgoalCurriculum(make_keydoor_prl_env(size=9, max_steps=200), restore_prob=0.7, seed=0)
     model = PRLDQN(

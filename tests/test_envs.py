@@ -86,6 +86,7 @@ def _factory(env_id: str) -> Any:
     return make_in_worker
 
 
+@pytest.mark.slow  # about 15-35 s: CI runs it with -m slow
 def test_spawned_subprocess_workers_make_and_play_every_id() -> None:
     """One SubprocVecEnv worker per id, all started at once ("spawn": each worker starts
     from a fresh interpreter, as on macOS and Windows, and must register the ids itself).

@@ -18,6 +18,7 @@ from sb3_prl.run_folder import lock_path
 from sb3_prl.training import checkpoints
 
 
+@pytest.mark.slow  # about 15-35 s: CI runs it with -m slow
 def test_sigkill_then_resume_carries_on_steps_and_replay_buffer(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

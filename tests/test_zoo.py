@@ -20,6 +20,7 @@ def zoo(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     return subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=240)
 
 
+@pytest.mark.slow  # about 15-35 s: CI runs it with -m slow
 def test_rl_zoo_trains_and_enjoys_prl_dqn_on_keydoor(tmp_path: Path) -> None:
     train = zoo(
         sys.executable,
@@ -143,6 +144,7 @@ def test_prl_options_reach_the_training_and_the_evaluation_envs() -> None:
         assert (prl.max_subgoal_steps, prl.intrinsic_weight, prl.deviation_penalty) == (7, 2.5, 0.3)
 
 
+@pytest.mark.slow  # about 15-35 s: CI runs it with -m slow
 def test_two_optuna_workers_fill_one_study_with_prl_options(tmp_path: Path) -> None:
     """rl-zoo's own -optimize, two processes, one journal storage (as on one machine)."""
     import optuna
