@@ -162,6 +162,7 @@ def without_content(cause: str) -> str:
 
 
 def error_cause(error: Exception, text: str, kind: str) -> str:
+    """What is wrong with a ``kind`` ("domain", "problem") text, from pyperplan's error."""
     cause = _message(error)
     body = "".join(line.partition(";")[0] for line in text.splitlines())
     if "closing parenthesis" in cause or body.count("(") > body.count(")"):
