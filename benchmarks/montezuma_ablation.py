@@ -51,11 +51,27 @@ ROWS = [
         "--timeout-terminates --n-steps 3 --variant tt+nstep3+ledges --seeds S",
     ),
 ]
+ROWS += [  # the baselines, in the same harness, budget and evaluation
+    (
+        "baseline: flat DQN, gamma 0.95 (extrinsic reward, RAM observation)",
+        "dqn+g95_standard",
+        "python benchmarks/montezuma.py --methods dqn --protocols standard --gamma 0.95 "
+        "--variant g95 --steps 1000000 --seeds S",
+    ),
+    (
+        "baseline: PPO + RND novelty bonus (8 envs, RAM observation)",
+        "ppo-rnd_standard",
+        "python benchmarks/montezuma.py --methods ppo-rnd --protocols standard --gamma 0.99 "
+        "--steps 1000000 --seeds S",
+    ),
+]
 NOT_RUN = [
     "- eps per subgoal (DQN's global schedule)",
     "- terminal timeouts",
     "- n-step returns",
     "- ledges (the old place graph)",
+    "baseline: h-DQN",
+    "baseline: sorl-style",
 ]
 
 
