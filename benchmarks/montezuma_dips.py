@@ -6,6 +6,9 @@ from real resets with each of them (sticky actions on, the curve's 1,500-step ca
 eval stream's seed) and reports, per model, the door rate and the greedy success per
 attempt of every subgoal. The skill that broke is the one with the most failed
 attempts (a subgoal tried once and missed once says less than one missed 60 times).
+It replays ``prl-eps`` runs on the RAM observation with montezuma.py's default
+evaluation settings (sticky actions 0.25, frameskip 4, 200-step subgoals, 1,500-step
+games); ``--seed`` is the eval stream's, 10,000 + the run's seed in montezuma.py.
 
     python benchmarks/montezuma_dips.py --run prl-eps+tt+nstep3+ledges+g95_standard_s0
 
@@ -37,7 +40,7 @@ class Args:
     games: int = 20  # greedy games per kept model
     every: int = 1  # replay every k-th kept model (1: all)
     steps: str = ""  # or only these training steps (comma list; empty: all)
-    seed: int = 10_000  # the eval games' stream (montezuma.py uses 10,000 + seed)
+    seed: int = 10_000  # the eval games' stream: montezuma.py's is 10,000 + the run's seed
     out: str = ""  # the JSON record (default: results/montezuma_dips_<run>.json)
 
 

@@ -110,7 +110,7 @@ def test_prl_dqn_acts_at_random_where_its_subgoal_explores_and_greedily_where_no
 def test_a_random_action_costs_no_forward_pass_as_in_dqn() -> None:
     """Like DQN.predict, PRLDQN only runs the network for the envs that act greedily."""
     env = make_keydoor_prl_env()
-    model = PRLDQN("MultiInputPolicy", env, subgoal_exploration={}, seed=0)
+    model = PRLDQN("MultiInputPolicy", env, subgoal_exploration={"final_eps": 0.0}, seed=0)
     obs, _ = env.reset(seed=0)
     batch = {key: value[None] for key, value in obs.items()}
     calls: list[int] = []
@@ -125,7 +125,7 @@ def test_a_random_action_costs_no_forward_pass_as_in_dqn() -> None:
         assert model.predict(obs)[0].shape == ()
         assert model.predict(batch)[0].shape == (1,)
     assert calls == []
-    for _ in range(10):
+    for _ in range(10):  # mastered: ε = 0, every action greedy
         model.subgoal_exploration.record(obs["desired_goal"], True)
     model.predict(obs)
     model.predict(batch)

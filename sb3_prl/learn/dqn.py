@@ -24,10 +24,11 @@ from sb3_prl.learn.exploration import SubgoalExploration
 class PRLDQN(DQN):
     """DQN whose ε is chosen per subgoal, from the desired goal in each observation.
 
-    With ``subgoal_exploration=None`` it is SB3's DQN, step for step. Otherwise DQN's
-    own schedule (``exploration_fraction`` and friends) is unused, each env's action is
-    random with the ε of the subgoal it is attempting, and each subgoal's ε anneals by
-    its own attempts and successes (read from ``info["subgoal_outcome"]``).
+    With ``subgoal_exploration=None`` and ``double_q=False`` it is SB3's DQN, step for
+    step. With a ``subgoal_exploration``, DQN's own schedule (``exploration_fraction``
+    and friends) is unused, each env's action is random with the ε of the subgoal it is
+    attempting, and each subgoal's ε anneals by its own attempts and successes (read
+    from ``info["subgoal_outcome"]``).
     ``rollout/exploration_rate`` then logs the mean ε over the envs' current subgoals.
 
     :param subgoal_exploration: a :class:`SubgoalExploration`, or the keyword
@@ -120,7 +121,8 @@ class PRLDQN(DQN):
         losses = []
         for _ in range(gradient_steps):
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
-            discounts = data.discounts if data.discounts is not None else self.gamma
+            discounts = getattr(data, "discounts", None)  # SB3 >= 2.7: n-step discounts
+            discounts = self.gamma if discounts is None else discounts
             with th.no_grad():
                 greedy = self.q_net(data.next_observations).argmax(dim=1, keepdim=True)
                 next_q = th.gather(self.q_net_target(data.next_observations), 1, greedy)

@@ -38,6 +38,7 @@ _KEYWORDS = {
 }
 _QUOTED = re.compile(r"(?:got|token|keyword[^:]*:|type|predicate)\s*:?\s*'?([\w?-]+)'?", re.I)
 
+# Blocks that open directly inside (define ...), and the keywords of an action's body.
 _SECTIONS = {
     "requirements",
     "types",

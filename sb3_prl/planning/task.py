@@ -69,9 +69,6 @@ def normalize_fact(atom: str) -> str:
     return "(" + " ".join(words) + ")"
 
 
-# Blocks that open directly inside (define ...), and the keywords of an action's body.
-
-
 def parse_problem(
     domain_file: str | Path,
     problem_file: str | Path,
