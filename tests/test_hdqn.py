@@ -118,6 +118,7 @@ def test_dqn_with_hdqn_policy_saves_and_loads(heads: str, tmp_path: Path) -> Non
         assert policy.predict(obs, deterministic=True)[0] == action
 
 
+@pytest.mark.slow  # a learning test of 12-17 s: CI runs it with -m slow
 def test_dqn_with_hdqn_policy_learns_keydoor() -> None:
     env = gym.make(ENV_ID)
     model = DQN(HDQNPolicy, env, seed=0, **keydoor_hyperparams()).learn(3_000)
@@ -321,6 +322,7 @@ class CountOutcomes(BaseCallback):
         return True
 
 
+@pytest.mark.slow  # a learning test of 12-17 s: CI runs it with -m slow
 def test_each_subgoal_explores_by_its_own_recent_success() -> None:
     window = 10
     model = HDQN(
