@@ -19,23 +19,6 @@ from sb3_prl.planning.errors import PDDLError
 
 PARSE_ERRORS = (ParseError, SemanticError, ValueError, KeyError, AttributeError, StopIteration)
 
-_KEYWORDS = {
-    "requirements",
-    "types",
-    "constants",
-    "predicates",
-    "functions",
-    "action",
-    "parameters",
-    "precondition",
-    "effect",
-    "objects",
-    "init",
-    "goal",
-    "domain",
-    "derived",
-    "metric",
-}
 _QUOTED = re.compile(r"(?:got|token|keyword[^:]*:|type|predicate)\s*:?\s*'?([\w?-]+)'?", re.I)
 
 # Blocks that open directly inside (define ...), and the keywords of an action's body.
@@ -55,6 +38,9 @@ _SECTIONS = {
     "domain",
 }
 _ACTION_PARTS = {"parameters", "precondition", "effect", "vars", "duration", "condition"}
+# The keywords pyperplan reads: the sections but durative actions (temporal PDDL, which it
+# does not read), and the three parts of an action.
+_KEYWORDS = (_SECTIONS - {"durative-action"}) | {"parameters", "precondition", "effect"}
 _TOKEN = re.compile(r"[()]|[^\s()]+")
 
 
