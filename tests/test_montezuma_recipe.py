@@ -7,6 +7,8 @@ open the door without restores, docs/results.md). Envs with no entry there keep 
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 
 from sb3_prl.core.wrapper import find_prl_wrapper
@@ -42,3 +44,53 @@ def test_the_registered_id_with_prl_dqn_builds_the_whole_recipe() -> None:
     assert model.replay_buffer.n_steps == 3 and model.gamma == 0.95
     assert model.subgoal_exploration is not None
     env.close()
+
+
+# The command that gave docs/results.md's standard-protocol rows (README, Montezuma).
+BENCHMARK_COMMAND = (
+    "--methods prl-eps --protocols standard --timeout-terminates --n-steps 3 --gamma 0.95 "
+    "--variant tt+nstep3+ledges+g95 --steps 1000000 --seeds 0"
+)
+
+
+def test_the_benchmarks_runs_trained_the_shipped_config() -> None:
+    """benchmarks/montezuma.py builds its own env and model; its recipe rows count for
+    `sb3-prl train --algo prl_dqn` only while both make the same game and the same PRLDQN."""
+    pytest.importorskip("ale_py")
+    from benchmark_scripts import load_script
+
+    from sb3_prl.run.models import TRUSTED, algo_kwargs
+    from sb3_prl.run.script_args import parse_args
+
+    bench = load_script("montezuma.py", "montezuma_benchmark")
+    args = parse_args(bench.Args, BENCHMARK_COMMAND.split())
+    made: dict[str, Any] = {}
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(bench, "PRLDQN", lambda policy, env, **kwargs: made.update(kwargs))
+        bench.make_model("prl-eps", None, args, 0)
+    config = TrainConfig(env_id=MONTEZUMA, algo="prl_dqn")
+    apply_zoo_defaults(config)
+    shipped = algo_kwargs(config.hyperparams or {}, TRUSTED)
+    exploration = made.pop("subgoal_exploration")
+    assert exploration == {"anneal_on": "attempts", **shipped.pop("subgoal_exploration")}
+    assert made.pop("double_q") is shipped.pop("double_q", False)
+    assert {k: made[k] for k in shipped} == shipped
+    assert made.keys() - shipped.keys() == {"seed", "device"}
+
+    ours, theirs = bench.make_env("prl-eps", "standard", args), make_env(config)
+    for env in (ours, theirs):
+        env.reset(seed=0)
+    prl, zoo = find_prl_wrapper(ours), find_prl_wrapper(theirs)
+    assert prl is not None and zoo is not None
+    for name in ("max_subgoal_steps", "timeout_terminates", "step_penalty", "reward_mode"):
+        assert getattr(prl, name) == getattr(zoo, name), name
+    ale, zoo_ale = ours.unwrapped.ale, theirs.unwrapped.ale  # type: ignore[attr-defined]
+    assert ale.getFloat("repeat_action_probability") == zoo_ale.getFloat(
+        "repeat_action_probability"
+    )
+    frames = zoo_ale.getInt("max_num_frames_per_episode")
+    assert ale.getInt("max_num_frames_per_episode") == frames
+    assert prl.max_game_steps == frames // 4 and zoo.max_game_steps in (None, frames // 4)
+    assert ours.observation_space == theirs.observation_space
+    ours.close()
+    theirs.close()
