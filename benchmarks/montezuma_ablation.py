@@ -44,6 +44,32 @@ ROWS = [
         f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
         "--double-q --variant tt+nstep3+ledges+g95+ddqn --steps 1000000 --seeds S",
     ),
+    # One lever removed from the standard-protocol configuration (the shipped prl_dqn.yml
+    # recipe, no restores), 500k steps as the ablation asks.
+    (
+        "- curriculum - eps per subgoal (stock DQN's global schedule)",
+        "prl-dqn+tt+nstep3+ledges+g95_standard",
+        f"python benchmarks/montezuma.py --methods prl-dqn --protocols standard {BEST} "
+        "--variant tt+nstep3+ledges+g95 --steps 500000 --seeds S",
+    ),
+    (
+        "- curriculum - terminal timeouts (a timeout truncates)",
+        "prl-eps+nstep3+ledges+g95_standard",
+        "python benchmarks/montezuma.py --methods prl-eps --protocols standard --n-steps 3 "
+        "--gamma 0.95 --variant nstep3+ledges+g95 --steps 500000 --seeds S",
+    ),
+    (
+        "- curriculum - n-step returns (1-step)",
+        "prl-eps+tt+ledges+g95_standard",
+        "python benchmarks/montezuma.py --methods prl-eps --protocols standard "
+        "--timeout-terminates --gamma 0.95 --variant tt+ledges+g95 --steps 500000 --seeds S",
+    ),
+    (
+        "- curriculum - gamma 0.95 (gamma 0.99)",
+        "prl-eps+tt+nstep3+ledges_standard",
+        "python benchmarks/montezuma.py --methods prl-eps --protocols standard "
+        "--timeout-terminates --n-steps 3 --variant tt+nstep3+ledges --steps 500000 --seeds S",
+    ),
     (
         "- gamma 0.95 (gamma 0.99)",
         "prl-eps+tt+nstep3+ledges_curriculum",
@@ -52,6 +78,18 @@ ROWS = [
     ),
 ]
 ROWS += [  # the baselines, in the same harness, budget and evaluation
+    (
+        "baseline: h-DQN (learned meta-controller, same env, gamma 0.95)",
+        "hdqn+tt+g95_standard",
+        "python benchmarks/montezuma.py --methods hdqn --protocols standard "
+        "--timeout-terminates --gamma 0.95 --variant tt+g95 --steps 1000000 --seeds S",
+    ),
+    (
+        "baseline: sorl-style (planner proposes, meta learns which, gamma 0.95)",
+        "sorl-style+tt+g95_standard",
+        "python benchmarks/montezuma.py --methods sorl-style --protocols standard "
+        "--timeout-terminates --gamma 0.95 --variant tt+g95 --steps 1000000 --seeds S",
+    ),
     (
         "baseline: flat DQN, gamma 0.95 (extrinsic reward, RAM observation)",
         "dqn+g95_standard",
@@ -66,19 +104,15 @@ ROWS += [  # the baselines, in the same harness, budget and evaluation
     ),
 ]
 NOT_RUN = [
-    "- eps per subgoal (DQN's global schedule)",
-    "- terminal timeouts",
-    "- n-step returns",
-    "- ledges (the old place graph)",
-    "baseline: h-DQN",
-    "baseline: sorl-style",
+    "- ledges (the old place graph): no switch brings the old graph back; its models "
+    "no longer load with the bundled domain (20 atoms, now 22)",
 ]
 
 
 @dataclass
 class Args:
     out_dir: str = str(RESULTS / "montezuma")  # where benchmarks/montezuma.py wrote the runs
-    seeds: str = comma_list("0,1,2", item=int)  # the seeds to look for
+    seeds: str = comma_list("0,1,2,3,4", item=int)  # the seeds to look for
 
 
 def _curve(path: Path) -> list[tuple[int, float]]:
