@@ -7,8 +7,16 @@ the stored 400-point path never shows. Each step, one ``MontezumaAtoms("ram")`` 
 both give the same set of atoms. The RAM detector is the reference (it reads the game's
 own variables); the target is >= 99% agreement on every seed.
 
+Random play rarely holds the key, let alone opens a door. ``--model`` plays greedy games
+of a published model instead, twice: with the RAM detector in the loop (the pixel atoms
+read beside it, step by step) and with the pixel detector in the loop. Then the question
+is the one that matters for learning: does any disagreement change a subgoal's outcome?
+The per-subgoal attempts and successes of the two runs are compared.
+
 Run:  python benchmarks/montezuma_detector_agreement.py
 (writes benchmarks/results/montezuma_detector_agreement.json)
+      python benchmarks/montezuma_detector_agreement.py --model models/montezuma-prl-dqn
+(writes benchmarks/results/montezuma_detector_agreement_greedy.json)
 """
 
 from __future__ import annotations
@@ -17,11 +25,14 @@ import json
 import sys
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
+from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
 from sb3_prl.envs.montezuma import RAM_BYTES, MontezumaAtoms, make_montezuma_base_env
 from sb3_prl.run.script_args import comma_list, parse_args
 
@@ -36,6 +47,9 @@ class Args:
     repeat_action_probability: float = 0.25  # sticky actions, ALE v5's default
     top: int = 5
     """How many of the most frequent disagreements to keep per seed, for diagnosis."""
+    model: str = ""
+    """A published model folder: its greedy games instead of random play."""
+    games: int = 20  # --model: greedy games, seeded 0 .. games - 1
 
 
 def play(seed: int, args: Args) -> dict:
@@ -55,10 +69,7 @@ def play(seed: int, args: Args) -> dict:
         if ram == pixels:
             agreed += 1
         else:  # e.g. "ram-only (at rope) | pixels-only (at start-platform)"
-            differences[
-                f"ram-only {' '.join(sorted(ram - pixels))} | "
-                f"pixels-only {' '.join(sorted(pixels - ram))}"
-            ] += 1
+            differences[_difference(ram, pixels)] += 1
         now = int(ale.getRAM()[RAM_BYTES["lives"]])
         deaths += now < lives
         lives = now
@@ -77,7 +88,119 @@ def play(seed: int, args: Args) -> dict:
     }
 
 
+def _difference(ram: set[str], pixels: set[str]) -> str:
+    """e.g. "ram-only (at rope) | pixels-only (at start-platform)"."""
+    return (
+        f"ram-only {' '.join(sorted(ram - pixels))} | pixels-only {' '.join(sorted(pixels - ram))}"
+    )
+
+
+def _outcomes(game: GameEvaluation) -> dict[str, list[int]]:
+    """One game's [successes, attempts] per subgoal."""
+    return {
+        s: [round(n * game.subgoal_success[s]), n] for s, n in sorted(game.subgoal_attempts.items())
+    }
+
+
+class ReadBeside:
+    """The atoms function in the loop, with the pixel atoms read beside it and compared."""
+
+    def __init__(self, in_loop: Callable[..., list[str]]) -> None:
+        self.in_loop, self.beside = in_loop, MontezumaAtoms("pixels")
+        self.read = self.agreed = 0
+        self.differences: Counter[str] = Counter()
+
+    def __call__(self, env: gym.Env, *rest: object) -> list[str]:
+        atoms = self.in_loop(env, *rest)
+        ram, pixels = set(atoms), set(self.beside(env, *rest))
+        self.read, self.agreed = self.read + 1, self.agreed + (ram == pixels)
+        if ram != pixels:
+            self.differences[_difference(ram, pixels)] += 1
+        return atoms
+
+
+def play_model(args: Args) -> dict:
+    """Greedy games of ``args.model``, each detector in the loop in turn, compared."""
+    from sb3_prl.core.wrapper import find_prl_wrapper
+    from sb3_prl.run.publish import load_published
+
+    seeds = list(range(args.games))
+    runs: dict[str, dict] = {}
+    beside = None
+    for detector in ("ram", "pixels"):
+        model, env = load_published(args.model, detector=detector)
+        prl = find_prl_wrapper(env)
+        assert prl is not None
+        if detector == "ram":  # read the screen beside the RAM, as the loop goes
+            prl.atoms_fn = beside = ReadBeside(prl.atoms_fn)
+        games = [evaluate_games(model, env, n_games=1, seed=seed) for seed in seeds]
+        env.close()
+        attempts: Counter[str] = Counter()
+        successes: Counter[str] = Counter()
+        for game in games:
+            for subgoal, n in game.subgoal_attempts.items():
+                attempts[subgoal] += n
+                successes[subgoal] += round(n * game.subgoal_success[subgoal])
+        runs[detector] = {
+            "door_rate": sum(g.success_rate for g in games) / len(games),
+            "per_subgoal": {s: [successes[s], attempts[s]] for s in sorted(attempts)},
+            "per_game": [_outcomes(game) for game in games],
+        }
+    assert beside is not None
+    changed = sorted(
+        s
+        for s in runs["ram"]["per_subgoal"].keys() | runs["pixels"]["per_subgoal"].keys()
+        if runs["ram"]["per_subgoal"].get(s) != runs["pixels"]["per_subgoal"].get(s)
+    )
+    diverged = [
+        seed
+        for seed, ram, pixels in zip(
+            seeds, runs["ram"]["per_game"], runs["pixels"]["per_game"], strict=True
+        )
+        if ram != pixels
+    ]
+    return {
+        "games": len(seeds),
+        "games_whose_outcomes_differ": diverged,
+        "atom_reads": beside.read,
+        "agreement": beside.agreed / max(beside.read, 1),
+        "top_disagreements": beside.differences.most_common(args.top),
+        "ram_in_loop": runs["ram"],
+        "pixels_in_loop": runs["pixels"],
+        "subgoals_whose_outcomes_differ": changed,
+    }
+
+
+def main_model(args: Args) -> None:
+    start = time.perf_counter()
+    result = play_model(args)
+    doors = [result[run]["door_rate"] for run in ("ram_in_loop", "pixels_in_loop")]
+    print(
+        f"{result['games']} greedy games of {args.model}: door rate {doors[0]:.0%} "
+        f"(RAM in the loop), {doors[1]:.0%} (pixels in the loop); "
+        f"{result['agreement']:.2%} of {result['atom_reads']} atom reads agree"
+    )
+    print(f"{'subgoal':<45} {'ram: won/tried':>15} {'pixels: won/tried':>18}")
+    for subgoal, (won, tried) in result["ram_in_loop"]["per_subgoal"].items():
+        other = result["pixels_in_loop"]["per_subgoal"].get(subgoal, [0, 0])
+        print(f"{subgoal:<45} {won:>8}/{tried:<6} {other[0]:>11}/{other[1]:<6}")
+    print(f"subgoals whose outcomes differ: {result['subgoals_whose_outcomes_differ'] or 'none'}")
+    print(f"games (seeds) whose outcomes differ: {result['games_whose_outcomes_differ'] or 'none'}")
+    record = {
+        "command": " ".join(["python benchmarks/montezuma_detector_agreement.py", *sys.argv[1:]]),
+        "args": asdict(args),
+        "seconds": time.perf_counter() - start,
+        **result,
+    }
+    out = RESULTS / "montezuma_detector_agreement_greedy.json"
+    out.write_text(json.dumps(record, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
 def main(args: Args) -> None:
+    if args.model:
+        main_model(args)
+        return
     start = time.perf_counter()
     rows = []
     print(f"{'seed':>4} {'steps':>7} {'games':>5} {'deaths':>6} {'agreement':>10}")

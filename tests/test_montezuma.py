@@ -518,3 +518,26 @@ def test_the_prl_id_takes_ales_own_keywords_as_gym_make_ale_does() -> None:
 def test_an_unknown_keyword_is_refused_with_the_accepted_ones() -> None:
     with pytest.raises(TypeError, match=r"repeat_action_probabilty.*accepted.*'frameskip'"):
         gym.make("sb3_prl/MontezumaRevenge-PRL-v0", repeat_action_probabilty=0.0)
+
+
+def test_the_screen_shows_a_door_open_on_the_step_the_key_opens_it() -> None:
+    """In the headline model's greedy game the screen that shows the key gone from the
+    inventory still draws the door; the pixel atoms open it there, as the RAM does, so
+    the attempt at (open-door left-door) succeeds instead of failing on a lost key."""
+    game = json.loads((Path(__file__).parent / "data" / "montezuma_headline_game.json").read_text())
+    env = make_montezuma_base_env(
+        "ram",
+        frameskip=game["frameskip"],
+        repeat_action_probability=game["repeat_action_probability"],
+    )
+    env.reset(seed=game["seed"])
+    ram_atoms, pixel_atoms = MontezumaAtoms("ram"), MontezumaAtoms("pixels")
+    ram_atoms(env, None, {}), pixel_atoms(env, None, {})
+    reward = 0.0
+    for action in game["actions"]:
+        _, r, *_ = env.step(action)
+        reward += float(r)
+        ram, pixels = set(ram_atoms(env, None, {})), set(pixel_atoms(env, None, {}))
+    env.close()
+    assert reward == 400.0 and "(door-open left-door)" in ram  # the last step opens it
+    assert pixels == ram

@@ -219,6 +219,8 @@ class ScreenMemory:
     player_y: float | None = None
     fall_steps: int = 0
     """Steps in a row the player has dropped as in a fall (see :data:`FALL_DROP`)."""
+    had_key: bool = False
+    """The inventory showed the key last frame."""
 
 
 class MontezumaAtoms:
@@ -329,6 +331,13 @@ class MontezumaAtoms:
         # held, it is not available, so take-key's effects show together, as from RAM.
         if "(has-key)" in atoms and "(key-available)" in atoms:
             atoms.remove("(key-available)")
+        # Likewise the screen that first shows the key gone from the inventory still draws
+        # the door it opened. The key leaves the inventory only through a door, so the
+        # door the player stands at is open, as the RAM already says.
+        had_key, memory.had_key = memory.had_key, "(has-key)" in atoms
+        door = _DOOR_OF_PLACE.get(places.get_state().get("player", ""))
+        if had_key and not memory.had_key and door is not None and door not in atoms:
+            atoms.append(door)
         return atoms
 
     def _fell(self, player: tuple[float, float] | None) -> bool:
@@ -372,6 +381,9 @@ class MontezumaAtoms:
         self._frame = int(state["frame"])
         self._dying = bool(state["dying"])
         self._screen = ScreenMemory(**copy.deepcopy(state["screen"]))
+
+
+_DOOR_OF_PLACE = {f"(at {door})": f"(door-open {door})" for door in ("left-door", "right-door")}
 
 
 def _with_any_door(atoms: list[str]) -> list[str]:
