@@ -166,6 +166,9 @@ def seed_record(out: Path, name: str, seed: int) -> dict[str, Any] | None:
         "third_eval_in_a_row_at_90": stability(curve)[0],
         "lowest_eval_after_it": stability(curve)[1],
         "games_to_400_average": games_to_average(out, name, seed),
+        # A game scores 400 at most here (it ends at the door), so an average of 400 is
+        # 100 perfect games in a row; 390 is 97.5% of them perfect.
+        "games_to_390_average": games_to_average(out, name, seed, target=390.0),
         "weakest_skill": None,
     }
     final = out / f"{name}_s{seed}.json"
@@ -200,6 +203,8 @@ def main(args: Args) -> None:
         f"{'3x90% at':>9} {'low after':>9} {'games to 400':>12}"
     )
     for entry in table:
+        if not entry["seeds"]:
+            print(f"{entry['row'][:48]:<48} not run yet: {entry['command']}")
         for r in entry["seeds"]:
             print(
                 f"{entry['row'][:48]:<48} {r['seed']:>4} {r['steps_reached']:>8} "
@@ -209,7 +214,8 @@ def main(args: Args) -> None:
             )
     record = {
         "note": "greedy door rate of 10 games from real resets every 25k steps, sticky "
-        "actions on; rows not yet run are listed under not_run",
+        "actions on; a row with no seeds has not been run yet, and rows with no command "
+        "to run are listed under not_run",
         "rows": table,
         "not_run": NOT_RUN,
     }
