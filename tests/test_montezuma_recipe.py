@@ -1,8 +1,9 @@
 """The Montezuma recipe travels with the registered id: `--algo prl_dqn` gets it unasked.
 
 zoo_configs/prl_dqn.yml holds what PRLDQN's entries change from dqn.yml's: on Montezuma,
-ε per subgoal, terminal subgoal timeouts, 3-step returns and gamma 0.95 (the levers that
-open the door without restores, docs/results.md). Envs with no entry there keep dqn.yml's.
+ε per subgoal, terminal subgoal timeouts, 3-step returns, gamma 0.95 and Double DQN
+targets (the levers that open the door without restores, docs/results.md). Envs with no
+entry there keep dqn.yml's.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ def test_prl_dqn_reads_its_own_entry_then_dqns() -> None:
     assert path.name == "prl_dqn.yml" and montezuma is not None
     assert montezuma["gamma"] == 0.95
     assert montezuma["env_kwargs"]["timeout_terminates"] is True
+    assert montezuma["double_q"] is True
     keydoor, path = zoo_entry("sb3_prl/KeyDoor-PRL-v0", "prl_dqn")
     assert path.name == "dqn.yml" and keydoor == zoo_entry("sb3_prl/KeyDoor-PRL-v0", "dqn")[0]
     stock, _ = zoo_entry(MONTEZUMA, "dqn")  # stock DQN's entry is left as it was
@@ -42,14 +44,14 @@ def test_the_registered_id_with_prl_dqn_builds_the_whole_recipe() -> None:
     assert prl is not None and prl.timeout_terminates and prl.max_subgoal_steps == 200
     assert isinstance(model.replay_buffer, DictNStepReplayBuffer)
     assert model.replay_buffer.n_steps == 3 and model.gamma == 0.95
-    assert model.subgoal_exploration is not None
+    assert model.subgoal_exploration is not None and model.double_q
     env.close()
 
 
 # The command that gave docs/results.md's standard-protocol rows (README, Montezuma).
 BENCHMARK_COMMAND = (
     "--methods prl-eps --protocols standard --timeout-terminates --n-steps 3 --gamma 0.95 "
-    "--variant tt+nstep3+ledges+g95 --steps 1000000 --seeds 0"
+    "--double-q --variant tt+nstep3+ledges+g95+ddqn --steps 1000000 --seeds 0"
 )
 
 
