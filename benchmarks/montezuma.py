@@ -96,7 +96,6 @@ class Args:
     n_steps: int = 1  # n-step returns (sb3_prl.buffers.DictNStepReplayBuffer) when > 1
     double_q: bool = False  # prl-eps: Double DQN targets (PRLDQN(double_q=True))
     target_update_interval: int = 2_000  # agent steps between two target-network copies
-    gradient_steps: int = 1  # DQN methods: gradient steps per update (one every 4 agent steps)
     ppo_envs: int = 8  # ppo-rnd: envs of its rollouts (one process, as DQN's one env)
     rnd_coef: float = 1.0  # ppo-rnd: weight of the normalised novelty bonus
     keep_eval_models: bool = False  # save the model at every point of the curve, to replay dips
@@ -160,8 +159,6 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         "device": args.device,
         "policy_kwargs": {"net_arch": [256, 256]} if args.obs == "ram" else {},
     }
-    if args.gradient_steps != 1:  # SB3's default otherwise, as the shipped config leaves it
-        hyper["gradient_steps"] = args.gradient_steps
     if args.n_steps > 1:
         from sb3_prl.buffers import DictNStepReplayBuffer
 

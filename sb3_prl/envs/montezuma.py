@@ -318,8 +318,9 @@ class MontezumaAtoms:
             if player is None or places.region_of("player", player) is None:
                 places.place_of("player", RESPAWN_PLACE)  # as _respawned, seen on the screen
         shown_dead = dead or landed
+        place = places.get_state()
         atoms = [
-            *places.get_state().values(),
+            *place.values(),
             *(
                 "(dead)" if shown_dead and atom == "(alive)" else atom
                 for atom in atoms
@@ -335,7 +336,7 @@ class MontezumaAtoms:
         # the door it opened. The key leaves the inventory only through a door, so the
         # door the player stands at is open, as the RAM already says.
         had_key, memory.had_key = memory.had_key, "(has-key)" in atoms
-        door = _DOOR_OF_PLACE.get(places.get_state().get("player", ""))
+        door = _DOOR_OF_PLACE.get(place.get("player", ""))
         if had_key and not memory.had_key and door is not None and door not in atoms:
             atoms.append(door)
         return atoms
