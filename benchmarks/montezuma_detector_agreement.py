@@ -33,10 +33,12 @@ import gymnasium as gym
 import numpy as np
 
 from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
-from sb3_prl.envs.montezuma import RAM_BYTES, MontezumaAtoms, make_montezuma_base_env
+from sb3_prl.detectors.regions import Position
+from sb3_prl.envs.montezuma import PLACES, RAM_BYTES, MontezumaAtoms, make_montezuma_base_env
 from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
+EDGE_AXIS_MIN = 4  # RAM units: a rectangle's extent above which its edges on that axis count
 
 
 @dataclass
@@ -63,6 +65,7 @@ def play(seed: int, args: Args) -> dict:
     lives = int(ale.getRAM()[RAM_BYTES["lives"]])
     agreed, deaths, games = 0, 0, 1
     differences: Counter[str] = Counter()
+    parted, from_edge, edge_steps = False, False, 0
     for action in actions:
         _, _, terminated, truncated, _ = env.step(int(action))
         ram, pixels = set(ram_atoms(env)), set(pixel_atoms(env))
@@ -70,6 +73,19 @@ def play(seed: int, args: Args) -> dict:
             agreed += 1
         else:  # e.g. "ram-only (at rope) | pixels-only (at start-platform)"
             differences[_difference(ram, pixels)] += 1
+        # Diagnosis: a run of steps whose places differ, begun with either detector's
+        # player within one unit of the edge of the rectangle it has just reached.
+        ram_place, pixel_place = _place(ram), _place(pixels)
+        if ram_place == pixel_place:
+            parted = False
+        else:
+            if not parted:
+                ram_xy = ale.getRAM()[[RAM_BYTES["player_x"], RAM_BYTES["player_y"]]]
+                from_edge = _at_edge((float(ram_xy[0]), float(ram_xy[1])), ram_place) or (
+                    _at_edge(pixel_atoms.detector.positions.get("player"), pixel_place)
+                )
+            parted = True
+            edge_steps += from_edge
         now = int(ale.getRAM()[RAM_BYTES["lives"]])
         deaths += now < lives
         lives = now
@@ -84,8 +100,28 @@ def play(seed: int, args: Args) -> dict:
         "games": games,
         "deaths": deaths,
         "agreement": agreed / args.steps,
+        "disagreeing_steps": args.steps - agreed,
+        "places_parted_at_an_edge": edge_steps,
         "top_disagreements": differences.most_common(args.top),
     }
+
+
+def _place(atoms: set[str]) -> str | None:
+    return next((atom for atom in atoms if atom.startswith("(at ")), None)
+
+
+def _at_edge(position: Position | None, place: str | None) -> bool:
+    """Whether ``position`` lies inside ``place``'s rectangle, within one unit of an edge
+    that is crossed by walking into it: a floor's rectangle is only 3 units high (where
+    the player stands), so its top and bottom count only on a tall place (the rope)."""
+    if position is None or place is None:
+        return False
+    x0, y0, x1, y1 = PLACES[place[len("(at ") : -1]]
+    x, y = position
+    if not (x0 <= x <= x1 and y0 <= y <= y1):
+        return False
+    near_x = min(x - x0, x1 - x) <= 1
+    return near_x or (y1 - y0 > EDGE_AXIS_MIN and min(y - y0, y1 - y) <= 1)
 
 
 def _difference(ram: set[str], pixels: set[str]) -> str:
@@ -203,22 +239,33 @@ def main(args: Args) -> None:
         return
     start = time.perf_counter()
     rows = []
-    print(f"{'seed':>4} {'steps':>7} {'games':>5} {'deaths':>6} {'agreement':>10}")
+    print(
+        f"{'seed':>4} {'steps':>7} {'games':>5} {'deaths':>6} {'agreement':>10} "
+        f"{'differ':>6} {'of them, places parted at an edge':>34}"
+    )
     for seed in (int(s) for s in args.seeds.split(",")):
         row = play(seed, args)
         rows.append(row)
         print(
             f"{seed:>4} {row['steps']:>7} {row['games']:>5} {row['deaths']:>6} "
-            f"{row['agreement']:>9.2%}"
+            f"{row['agreement']:>9.2%} {row['disagreeing_steps']:>6} "
+            f"{row['places_parted_at_an_edge']:>34}"
         )
     total = sum(r["agreement"] * r["steps"] for r in rows) / sum(r["steps"] for r in rows)
     worst = min(r["agreement"] for r in rows)
+    differ = sum(r["disagreeing_steps"] for r in rows)
+    edge = sum(r["places_parted_at_an_edge"] for r in rows)
     print(f"all seeds: {total:.2%} of steps agree; the worst seed {worst:.2%}")
+    print(
+        f"of the {differ} steps that differ, {edge} ({edge / max(differ, 1):.0%}) are places "
+        "that parted where a player stood within one unit of a rectangle's edge"
+    )
     record = {
         "command": " ".join(["python benchmarks/montezuma_detector_agreement.py", *sys.argv[1:]]),
         "args": asdict(args),
         "agreement_all_seeds": total,
         "target_min_per_seed": 0.99,
+        "places_parted_at_an_edge_share": edge / max(differ, 1),
         "seconds": time.perf_counter() - start,
         "results": rows,
     }

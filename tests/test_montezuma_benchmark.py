@@ -138,3 +138,21 @@ def test_each_point_of_the_curve_keeps_its_model_and_the_skills_it_shows(
     assert progress.curve[-1]["subgoal_success"] == skills
     assert progress.curve[-1]["subgoal_attempts"] == games.subgoal_attempts
     assert progress.curve[-1]["subgoals_per_game"] == 1.25  # (4 + 1) reached in 4 games
+
+
+def test_the_agreement_diagnosis_counts_a_place_reached_at_its_rectangles_edge() -> None:
+    """Disagreements are sorted by where the places parted: a player within one unit of
+    the edge of the rectangle just reached (the screen lags the RAM by an emulator frame)."""
+    agreement = load_script("montezuma_detector_agreement.py", "montezuma_agreement")
+    x0, y0, x1, y1 = agreement.PLACES["middle-ladder-bottom"]
+    at = agreement._at_edge
+    assert at((x0, y0 + 1), "(at middle-ladder-bottom)")
+    assert at((x1 - 1.0, y0 + 1), "(at middle-ladder-bottom)")
+    # Standing on the floor is one unit above its rectangle's bottom: not an edge.
+    assert not at(((x0 + x1) / 2, y0 + 1), "(at middle-ladder-bottom)")
+    rx0, ry0, rx1, ry1 = agreement.PLACES["rope"]  # a tall place: its top edge counts
+    assert at(((rx0 + rx1) / 2, ry1), "(at rope)")
+    assert not at(((rx0 + rx1) / 2, (ry0 + ry1) / 2), "(at rope)")
+    assert not at((x0 - 1.0, y0 + 1.5), "(at middle-ladder-bottom)")  # outside: not reached
+    assert not at(None, "(at middle-ladder-bottom)") and not at((x0, y0), None)
+    assert agreement._place({"(alive)", "(at rope)"}) == "(at rope)"
