@@ -87,7 +87,6 @@ class Args:
     exploration_final_eps: float = 0.05  # the ε that schedule ends at
     anneal_attempts: int = 500  # prl-eps: attempts over which a subgoal's ε anneals
     anneal_on: Literal["attempts", "successes"] = "attempts"  # prl-eps: what anneals ε
-    subgoal_final_eps: float | None = None  # prl-eps: a subgoal's ε floor (None: 0.05)
     restore_prob: float = 0.5  # curriculum: after a failure, restore an archived start
     restart_prob: float = 0.0  # curriculum: after a failure, restart the game
     rehearsal: float = 0.1  # curriculum: weight floor of a mastered subgoal
@@ -166,12 +165,7 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         hyper["replay_buffer_class"] = DictNStepReplayBuffer
         hyper["replay_buffer_kwargs"] = {"n_steps": args.n_steps, "gamma": args.gamma}
     if method == "prl-eps":
-        exploration: dict[str, Any] = {
-            "anneal_attempts": args.anneal_attempts,
-            "anneal_on": args.anneal_on,
-        }
-        if args.subgoal_final_eps is not None:
-            exploration["final_eps"] = args.subgoal_final_eps
+        exploration = {"anneal_attempts": args.anneal_attempts, "anneal_on": args.anneal_on}
         return PRLDQN(
             "MultiInputPolicy",
             env,
