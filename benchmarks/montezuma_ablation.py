@@ -15,6 +15,7 @@ far; "-" is a point the run has not reached.
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -151,6 +152,29 @@ def games_to_average(out: Path, name: str, seed: int, target: float = 400.0) -> 
     return None
 
 
+def _games(out: Path, name: str, seed: int) -> list[tuple[int, bool]]:
+    """(step at its end, won) of each training game, [] if the run has no games file."""
+    path = out / f"{name}_s{seed}_games.csv"
+    if not path.is_file():
+        return []
+    with path.open() as handle:
+        return [(int(r["step"]), r["success"] == "1") for r in csv.DictReader(handle)]
+
+
+def exploration_cost(
+    curve: list[tuple[int, float]], games: list[tuple[int, bool]]
+) -> tuple[int, float | None]:
+    """Training games played between two evaluations in a row at 100% greedy, and the
+    share of them won: what exploration still costs once the greedy policy is perfect
+    (a 100-game average of 400 needs 100 wins in a row)."""
+    played = won = 0
+    for (start, a), (end, b) in itertools.pairwise(curve):
+        if a == 1.0 and b == 1.0:
+            window = [w for step, w in games if start < step <= end]
+            played, won = played + len(window), won + sum(window)
+    return played, (won / played if played else None)
+
+
 def seed_record(out: Path, name: str, seed: int) -> dict[str, Any] | None:
     path = out / f"{name}_s{seed}_eval.csv"
     if not path.is_file():
@@ -171,6 +195,15 @@ def seed_record(out: Path, name: str, seed: int) -> dict[str, Any] | None:
         "games_to_390_average": games_to_average(out, name, seed, target=390.0),
         "weakest_skill": None,
     }
+    games = _games(out, name, seed)
+    # The Figure 5 measure cannot come before the policy is good: the training game
+    # that ended the step of the first greedy evaluation at >= 90%.
+    record["game_of_first_eval_at_90"] = (
+        sum(step <= first_90 for step, _ in games) if first_90 is not None and games else None
+    )
+    played, share = exploration_cost(curve, games)
+    record["games_between_perfect_evals"] = played
+    record["won_between_perfect_evals"] = share
     final = out / f"{name}_s{seed}.json"
     if final.is_file():
         success = json.loads(final.read_text()).get("eval_subgoal_success") or {}

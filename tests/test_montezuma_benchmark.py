@@ -156,3 +156,14 @@ def test_the_agreement_diagnosis_counts_a_place_reached_at_its_rectangles_edge()
     assert not at((x0 - 1.0, y0 + 1.5), "(at middle-ladder-bottom)")  # outside: not reached
     assert not at(None, "(at middle-ladder-bottom)") and not at((x0, y0), None)
     assert agreement._place({"(alive)", "(at rope)"}) == "(at rope)"
+
+
+def test_the_ablation_counts_what_exploration_costs_once_greedy_play_is_perfect() -> None:
+    ablation = load_script("montezuma_ablation.py", "montezuma_ablation")
+    curve = [(25_000, 0.5), (50_000, 1.0), (75_000, 1.0), (100_000, 0.9), (125_000, 1.0)]
+    games = [(20_000, False), (60_000, True), (70_000, False), (75_000, True), (90_000, False)]
+    # Only 50k..75k lies between two evaluations at 100%: three games, two won.
+    assert ablation.exploration_cost(curve, games) == (3, 2 / 3)
+    assert ablation.exploration_cost(curve[:2], games) == (0, None)
+    # Stable: the third evaluation in a row at >= 90% is at 100k, the lowest after it 100%.
+    assert ablation.stability(curve) == (100_000, 1.0)
