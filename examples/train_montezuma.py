@@ -19,7 +19,9 @@ from stable_baselines3 import DQN
 
 import sb3_prl  # noqa: F401  (registers sb3_prl/MontezumaRevenge-PRL-v0)
 from sb3_prl.callbacks import SubgoalMetricsCallback
-from sb3_prl.zoo import zoo_hyperparams
+from sb3_prl.zoo import zoo_entry, zoo_hyperparams
+
+ENV_ID = "sb3_prl/MontezumaRevenge-PRL-v0"
 
 
 @dataclass
@@ -31,16 +33,17 @@ class Args:
 
 def main(args: Args) -> None:
     torch.set_num_threads(1)  # small MLP: one thread is fastest on a laptop CPU
+    # Everything from one source, zoo_configs/dqn.yml, which rl-zoo and `sb3-prl train`
+    # read too: the env's kwargs (scaled RAM, a 200-step subgoal limit that fails the
+    # attempt) and DQN's (lr 1e-4, gamma 0.95, 3-step returns, an MLP [256, 256], ...).
+    entry, _ = zoo_entry(ENV_ID, "dqn")
     env = gym.make(
-        "sb3_prl/MontezumaRevenge-PRL-v0",
+        ENV_ID,
         obs="ram",  # the 128 RAM bytes, scaled to [0, 1], for an MLP
         detector=args.detector,
-        scale_ram=True,
-        max_subgoal_steps=200,
+        **(entry or {}).get("env_kwargs", {}),
     )
-    # Hyperparameters from their one source, zoo_configs/dqn.yml (lr 1e-4, 200k buffer,
-    # an MLP [256, 256], ...): rl-zoo and `sb3-prl train` read the same entry.
-    hyperparams = zoo_hyperparams("sb3_prl/MontezumaRevenge-PRL-v0", "dqn")
+    hyperparams = zoo_hyperparams(ENV_ID, "dqn")
     model = DQN(
         "MultiInputPolicy",
         env,

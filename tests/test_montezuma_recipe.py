@@ -1,9 +1,9 @@
-"""The Montezuma recipe travels with the registered id: `--algo prl_dqn` gets it unasked.
+"""The Montezuma recipe travels with the registered id, so nobody needs to know its switches.
 
-zoo_configs/prl_dqn.yml holds what PRLDQN's entries change from dqn.yml's: on Montezuma,
-ε per subgoal, terminal subgoal timeouts, 3-step returns, gamma 0.95 and Double DQN
-targets (the levers that open the door without restores, docs/results.md). Envs with no
-entry there keep dqn.yml's.
+`sb3-prl train --env sb3_prl/MontezumaRevenge-PRL-v0` (stock DQN, zoo_configs/dqn.yml)
+gets terminal subgoal timeouts, 3-step returns and gamma 0.95; `--algo prl_dqn`
+(prl_dqn.yml) adds ε per subgoal and Double DQN targets (docs/results.md, "Montezuma
+ablation"). Envs with no entry in prl_dqn.yml keep dqn.yml's.
 """
 
 from __future__ import annotations
@@ -30,8 +30,10 @@ def test_prl_dqn_reads_its_own_entry_then_dqns() -> None:
     assert montezuma["double_q"] is True
     keydoor, path = zoo_entry("sb3_prl/KeyDoor-PRL-v0", "prl_dqn")
     assert path.name == "dqn.yml" and keydoor == zoo_entry("sb3_prl/KeyDoor-PRL-v0", "dqn")[0]
-    stock, _ = zoo_entry(MONTEZUMA, "dqn")  # stock DQN's entry is left as it was
-    assert stock is not None and stock["gamma"] == 0.99
+    stock, _ = zoo_entry(MONTEZUMA, "dqn")  # stock DQN's share: no ε per subgoal, no Double DQN
+    assert stock is not None and stock["gamma"] == 0.95
+    assert stock["env_kwargs"]["timeout_terminates"] is True
+    assert "subgoal_exploration" not in stock and "double_q" not in stock
 
 
 def test_the_registered_id_with_prl_dqn_builds_the_whole_recipe() -> None:
@@ -48,34 +50,48 @@ def test_the_registered_id_with_prl_dqn_builds_the_whole_recipe() -> None:
     env.close()
 
 
-# The command that gave docs/results.md's standard-protocol rows (README, Montezuma).
-BENCHMARK_COMMAND = (
-    "--methods prl-eps --protocols standard --timeout-terminates --n-steps 3 --gamma 0.95 "
-    "--double-q --variant tt+nstep3+ledges+g95+ddqn --steps 1000000 --seeds 0"
-)
+# The commands that gave docs/results.md's standard-protocol rows, each with the algorithm
+# whose shipped entry it must equal: PRLDQN's whole recipe, and the stock path's (DQN).
+RECIPES = {
+    "prl_dqn": (
+        "prl-eps",
+        "PRLDQN",
+        "--methods prl-eps --protocols standard --timeout-terminates --n-steps 3 --gamma 0.95 "
+        "--double-q --variant tt+nstep3+ledges+g95+ddqn --steps 1000000 --seeds 0",
+    ),
+    "dqn": (
+        "prl-dqn",
+        "DQN",
+        "--methods prl-dqn --protocols standard --timeout-terminates --n-steps 3 --gamma 0.95 "
+        "--variant tt+nstep3+ledges+g95 --steps 500000 --seeds 0",
+    ),
+}
 
 
-def test_the_benchmarks_runs_trained_the_shipped_config() -> None:
+@pytest.mark.parametrize("algo", list(RECIPES))
+def test_the_benchmarks_runs_trained_the_shipped_config(algo: str) -> None:
     """benchmarks/montezuma.py builds its own env and model; its recipe rows count for
-    `sb3-prl train --algo prl_dqn` only while both make the same game and the same PRLDQN."""
+    `sb3-prl train --algo <algo>` only while both make the same game and the same model."""
     pytest.importorskip("ale_py")
     from benchmark_scripts import load_script
 
     from sb3_prl.run.models import TRUSTED, algo_kwargs
     from sb3_prl.run.script_args import parse_args
 
+    method, model_class, command = RECIPES[algo]
     bench = load_script("montezuma.py", "montezuma_benchmark")
-    args = parse_args(bench.Args, BENCHMARK_COMMAND.split())
+    args = parse_args(bench.Args, command.split())
     made: dict[str, Any] = {}
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(bench, "PRLDQN", lambda policy, env, **kwargs: made.update(kwargs))
-        bench.make_model("prl-eps", None, args, 0)
-    config = TrainConfig(env_id=MONTEZUMA, algo="prl_dqn")
+        patch.setattr(bench, model_class, lambda policy, env, **kwargs: made.update(kwargs))
+        bench.make_model(method, None, args, 0)
+    config = TrainConfig(env_id=MONTEZUMA, algo=algo)
     apply_zoo_defaults(config)
     shipped = algo_kwargs(config.hyperparams or {}, TRUSTED)
-    exploration = made.pop("subgoal_exploration")
-    assert exploration == {"anneal_on": "attempts", **shipped.pop("subgoal_exploration")}
-    assert made.pop("double_q") is shipped.pop("double_q", False)
+    if algo == "prl_dqn":
+        exploration = made.pop("subgoal_exploration")
+        assert exploration == {"anneal_on": "attempts", **shipped.pop("subgoal_exploration")}
+        assert made.pop("double_q") is shipped.pop("double_q", False)
     assert {k: made[k] for k in shipped} == shipped
     assert made.keys() - shipped.keys() == {"seed", "device"}
 
