@@ -4,6 +4,9 @@ Every configuration trains the same DQN (same hyperparameters, one torch thread)
 ``--steps`` steps, in turn, in one process, so the ratios compare like with like on a
 shared, noisy machine: run it with nothing else on the CPU. The ratio is each
 configuration's steps/s over plain SB3 DQN's on ALE's own RAM Box with ``MlpPolicy``
+(``prl-eps+nstep+ddqn`` is zoo_configs/prl_dqn.yml's recipe; ``+subproc2`` runs it on
+two envs in a ``SubprocVecEnv``, one process each, with two gradient steps per
+rollout so that updates per transition stay the same: it needs two free cores)
 (``dqn-box``: the run a user would compare with; target 0.95). ``dqn`` is the same
 flat DQN on the PRL env's Dict of one key, which separates the Dict path's cost. Each
 configuration runs ``--repeats`` times, interleaved, and the median is kept.
@@ -29,6 +32,7 @@ import torch
 from gymnasium.wrappers import FilterObservation
 from stable_baselines3 import DQN
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from sb3_prl.common import contract as keys
 from sb3_prl.curriculum import SubgoalCurriculum
@@ -45,6 +49,8 @@ CONFIGS = (
     "prl-eps+nstep",
     "prl-eps+curriculum",
     "prl-eps+curriculum+nstep",
+    "prl-eps+nstep+ddqn",
+    "prl-eps+nstep+ddqn+subproc2",
 )
 BASE = "dqn-box"  # the run a user compares with: SB3's DQN on ALE's own RAM Box
 
@@ -102,10 +108,21 @@ def build(config: str) -> tuple[Callable[[], Any], str]:
             "replay_buffer_kwargs": {"n_steps": 3},
         }
 
-    def make() -> Any:
+    if "ddqn" in parts:
+        extra["double_q"] = True
+
+    def one_env() -> gym.Env:
         env: gym.Env = prl_env(max_game_steps=27_000)
         if "curriculum" in parts:
             env = SubgoalCurriculum(env, seed=0)
+        return env
+
+    def make() -> Any:
+        env: Any = one_env()
+        if "subproc2" in parts:
+            env.close()
+            env = SubprocVecEnv([one_env, one_env])
+            extra["gradient_steps"] = 2  # the same updates per transition as one env
         if "prl-eps" in parts:
             return PRLDQN("MultiInputPolicy", env, subgoal_exploration={}, **HYPER, **extra)
         return DQN("MultiInputPolicy", env, **HYPER, **extra)
