@@ -4,12 +4,14 @@ Every configuration trains the same DQN (same hyperparameters, one torch thread)
 ``--steps`` steps, in turn, in one process, so the ratios compare like with like on a
 shared, noisy machine: run it with nothing else on the CPU. The ratio is each
 configuration's steps/s over plain SB3 DQN's on ALE's own RAM Box with ``MlpPolicy``
-(``prl-eps+nstep+ddqn`` is zoo_configs/prl_dqn.yml's recipe; ``+subproc2`` runs it on
-two envs in a ``SubprocVecEnv``, one process each, with two gradient steps per
-rollout so that updates per transition stay the same: it needs two free cores)
 (``dqn-box``: the run a user would compare with; target 0.95). ``dqn`` is the same
 flat DQN on the PRL env's Dict of one key, which separates the Dict path's cost. Each
 configuration runs ``--repeats`` times, interleaved, and the median is kept.
+``prl-eps+nstep+ddqn`` has the algorithmic levers of zoo_configs/prl_dqn.yml (ε per
+subgoal, 3-step returns, Double DQN targets; the shared settings below otherwise);
+``+subproc2`` runs it on two envs in a ``SubprocVecEnv``, one process each, with two
+gradient steps per rollout so that updates per transition stay the same: it needs two
+free cores.
 
     python benchmarks/bench_throughput.py
 
@@ -118,10 +120,8 @@ def build(config: str) -> tuple[Callable[[], Any], str]:
         return env
 
     def make() -> Any:
-        env: Any = one_env()
+        env: Any = SubprocVecEnv([one_env, one_env]) if "subproc2" in parts else one_env()
         if "subproc2" in parts:
-            env.close()
-            env = SubprocVecEnv([one_env, one_env])
             extra["gradient_steps"] = 2  # the same updates per transition as one env
         if "prl-eps" in parts:
             return PRLDQN("MultiInputPolicy", env, subgoal_exploration={}, **HYPER, **extra)

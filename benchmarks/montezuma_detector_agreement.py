@@ -38,7 +38,7 @@ from sb3_prl.envs.montezuma import PLACES, RAM_BYTES, MontezumaAtoms, make_monte
 from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
-EDGE_AXIS_MIN = 4  # RAM units: a rectangle's extent above which its edges on that axis count
+EDGE_AXIS_MIN = 4  # RAM units: a rectangle taller than this has top and bottom edges that count
 
 
 @dataclass
@@ -65,7 +65,7 @@ def play(seed: int, args: Args) -> dict:
     lives = int(ale.getRAM()[RAM_BYTES["lives"]])
     agreed, deaths, games = 0, 0, 1
     differences: Counter[str] = Counter()
-    parted, from_edge, edge_steps = False, False, 0
+    parted, from_edge, edge_steps, parted_steps = False, False, 0, 0
     for action in actions:
         _, _, terminated, truncated, _ = env.step(int(action))
         ram, pixels = set(ram_atoms(env)), set(pixel_atoms(env))
@@ -85,12 +85,14 @@ def play(seed: int, args: Args) -> dict:
                     _at_edge(pixel_atoms.detector.positions.get("player"), pixel_place)
                 )
             parted = True
+            parted_steps += 1
             edge_steps += from_edge
         now = int(ale.getRAM()[RAM_BYTES["lives"]])
         deaths += now < lives
         lives = now
         if terminated or truncated:  # game over: a fresh game, as training plays them
             env.reset()
+            parted = False
             ram_atoms(env), pixel_atoms(env)
             lives, games = int(ale.getRAM()[RAM_BYTES["lives"]]), games + 1
     env.close()
@@ -101,6 +103,7 @@ def play(seed: int, args: Args) -> dict:
         "deaths": deaths,
         "agreement": agreed / args.steps,
         "disagreeing_steps": args.steps - agreed,
+        "places_parted": parted_steps,
         "places_parted_at_an_edge": edge_steps,
         "top_disagreements": differences.most_common(args.top),
     }
@@ -241,7 +244,7 @@ def main(args: Args) -> None:
     rows = []
     print(
         f"{'seed':>4} {'steps':>7} {'games':>5} {'deaths':>6} {'agreement':>10} "
-        f"{'differ':>6} {'of them, places parted at an edge':>34}"
+        f"{'differ':>6} {'places differ':>13} {'of them from an edge':>20}"
     )
     for seed in (int(s) for s in args.seeds.split(",")):
         row = play(seed, args)
@@ -249,23 +252,26 @@ def main(args: Args) -> None:
         print(
             f"{seed:>4} {row['steps']:>7} {row['games']:>5} {row['deaths']:>6} "
             f"{row['agreement']:>9.2%} {row['disagreeing_steps']:>6} "
-            f"{row['places_parted_at_an_edge']:>34}"
+            f"{row['places_parted']:>13} {row['places_parted_at_an_edge']:>20}"
         )
     total = sum(r["agreement"] * r["steps"] for r in rows) / sum(r["steps"] for r in rows)
     worst = min(r["agreement"] for r in rows)
     differ = sum(r["disagreeing_steps"] for r in rows)
+    places = sum(r["places_parted"] for r in rows)
     edge = sum(r["places_parted_at_an_edge"] for r in rows)
     print(f"all seeds: {total:.2%} of steps agree; the worst seed {worst:.2%}")
     print(
-        f"of the {differ} steps that differ, {edge} ({edge / max(differ, 1):.0%}) are places "
-        "that parted where a player stood within one unit of a rectangle's edge"
+        f"of the {differ} steps that differ, {places} have different places; {edge} of those "
+        f"({edge / max(places, 1):.0%}) parted where a player stood within one unit of a "
+        "rectangle's edge"
     )
     record = {
         "command": " ".join(["python benchmarks/montezuma_detector_agreement.py", *sys.argv[1:]]),
         "args": asdict(args),
         "agreement_all_seeds": total,
         "target_min_per_seed": 0.99,
-        "places_parted_at_an_edge_share": edge / max(differ, 1),
+        "places_parted_steps": places,
+        "places_parted_at_an_edge_share": edge / max(places, 1),
         "seconds": time.perf_counter() - start,
         "results": rows,
     }

@@ -34,15 +34,16 @@ class Args:
 def main(args: Args) -> None:
     torch.set_num_threads(1)  # small MLP: one thread is fastest on a laptop CPU
     # Everything from one source, zoo_configs/dqn.yml, which rl-zoo and `sb3-prl train`
-    # read too: the env's kwargs (scaled RAM, a 200-step subgoal limit that fails the
-    # attempt) and DQN's (lr 1e-4, gamma 0.95, 3-step returns, an MLP [256, 256], ...).
+    # read too (rl-zoo through `sb3-prl zoo`): the env's kwargs (scaled RAM, a 200-step
+    # subgoal limit that fails the attempt) and DQN's (lr 1e-4, gamma 0.95, 3-step
+    # returns, an MLP [256, 256], ...).
     entry, _ = zoo_entry(ENV_ID, "dqn")
-    env = gym.make(
-        ENV_ID,
-        obs="ram",  # the 128 RAM bytes, scaled to [0, 1], for an MLP
-        detector=args.detector,
+    env_kwargs = {
         **(entry or {}).get("env_kwargs", {}),
-    )
+        "obs": "ram",  # the 128 RAM bytes, scaled to [0, 1], for an MLP
+        "detector": args.detector,
+    }
+    env = gym.make(ENV_ID, **env_kwargs)
     hyperparams = zoo_hyperparams(ENV_ID, "dqn")
     model = DQN(
         "MultiInputPolicy",

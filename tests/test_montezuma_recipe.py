@@ -50,6 +50,20 @@ def test_the_registered_id_with_prl_dqn_builds_the_whole_recipe() -> None:
     env.close()
 
 
+def test_the_registered_id_with_stock_dqn_builds_its_share_of_the_recipe() -> None:
+    pytest.importorskip("ale_py")
+    config = TrainConfig(env_id=MONTEZUMA, algo="dqn")
+    apply_zoo_defaults(config)
+    env = make_env(config)
+    model = build_model(config, env, buffer_size=64, learning_starts=0)
+    prl = find_prl_wrapper(env)
+    assert prl is not None and prl.timeout_terminates and prl.max_subgoal_steps == 200
+    assert type(model).__name__ == "DQN"  # stock SB3, no PRLDQN
+    assert isinstance(model.replay_buffer, DictNStepReplayBuffer)
+    assert model.replay_buffer.n_steps == 3 and model.gamma == 0.95
+    env.close()
+
+
 # The commands that gave docs/results.md's standard-protocol rows, each with the algorithm
 # whose shipped entry it must equal: PRLDQN's whole recipe, and the stock path's (DQN).
 RECIPES = {
@@ -92,10 +106,16 @@ def test_the_benchmarks_runs_trained_the_shipped_config(algo: str) -> None:
         exploration = made.pop("subgoal_exploration")
         assert exploration == {"anneal_on": "attempts", **shipped.pop("subgoal_exploration")}
         assert made.pop("double_q") is shipped.pop("double_q", False)
+    else:  # DQN's global ε schedule is a fraction of the run: the same steps to its floor
+        entry, _ = zoo_entry(MONTEZUMA, algo)
+        assert entry is not None
+        assert args.steps * made.pop("exploration_fraction") == pytest.approx(
+            float(entry["n_timesteps"]) * shipped.pop("exploration_fraction")
+        )
     assert {k: made[k] for k in shipped} == shipped
     assert made.keys() - shipped.keys() == {"seed", "device"}
 
-    ours, theirs = bench.make_env("prl-eps", "standard", args), make_env(config)
+    ours, theirs = bench.make_env(method, "standard", args), make_env(config)
     for env in (ours, theirs):
         env.reset(seed=0)
     prl, zoo = find_prl_wrapper(ours), find_prl_wrapper(theirs)

@@ -206,3 +206,20 @@ def test_sb3_prl_zoo_registers_hdqn_for_rl_zoo(tmp_path: Path) -> None:
     assert (
         tmp_path / "logs" / "hdqn" / "sb3_prl-KeyDoor-v0_1" / "sb3_prl-KeyDoor-v0.zip"
     ).is_file()
+
+
+def test_sb3_prl_zoo_resolves_the_n_step_buffer_named_in_a_zoo_entry() -> None:
+    """rl-zoo evaluates a buffer class written as a string in its own module; there the
+    Montezuma entries' ``sb3_prl.learn.buffers.DictNStepReplayBuffer`` must resolve."""
+    import rl_zoo3.exp_manager
+
+    from sb3_prl.learn.buffers import DictNStepReplayBuffer
+    from sb3_prl.run.zoo import register_algos
+    from sb3_prl.run.zoo_files import zoo_entry
+
+    register_algos()
+    for algo in ("dqn", "prl_dqn"):
+        entry, _ = zoo_entry("sb3_prl/MontezumaRevenge-PRL-v0", algo)
+        assert entry is not None
+        name = entry["replay_buffer_class"]
+        assert eval(name, vars(rl_zoo3.exp_manager)) is DictNStepReplayBuffer  # rl-zoo's step

@@ -38,8 +38,8 @@ sb3_prl/KeyDoor-v0:
 # Stock DQN's share of the recipe (docs/results.md, "Montezuma ablation"): terminal
 # subgoal timeouts, 3-step returns and γ 0.95. With them stock DQN opens the door (500k
 # steps: 100% of the final greedy games on seed 0; on seed 1 0% greedy, stuck at one
-# jump, 78% at ε 0.05), where γ 0.99 alone opened none. `--algo prl_dqn` (prl_dqn.yml)
-# adds ε per subgoal and Double DQN targets: use it for greedy play.
+# jump, 78% at ε 0.05), where γ 0.99 alone opened none (300k, seed 0). `--algo prl_dqn`
+# (prl_dqn.yml) adds ε per subgoal and Double DQN targets: use it for greedy play.
 sb3_prl/MontezumaRevenge-PRL-v0: &montezuma
   env_kwargs:
     scale_ram: true
@@ -54,14 +54,14 @@ sb3_prl/MontezumaRevenge-PRL-v0: &montezuma
   gamma: 0.95                    # the no-op gap (1 - γ)·V is 5x wider than at 0.99
   train_freq: 4
   target_update_interval: 2000
-  exploration_fraction: 0.2
+  exploration_fraction: 0.1      # ε at 0.05 after 100k steps, as in the measured runs
   exploration_final_eps: 0.05
   policy_kwargs: "dict(net_arch=[256, 256])"
   replay_buffer_class: sb3_prl.learn.buffers.DictNStepReplayBuffer
   replay_buffer_kwargs: "dict(n_steps=3, gamma=0.95)"
 
-# rl-zoo evaluates a buffer class's name in its own module, where sb3_prl is not
-# imported, so its run of room 1 keeps SB3's buffer (1-step returns).
+# Plain rl-zoo evaluates a buffer class's name in its own module, where sb3_prl is not
+# imported (`sb3-prl zoo` puts it there), so its run of room 1 keeps SB3's buffer.
 sb3_prl/MontezumaRevenge-RAM-v0:
   <<: *montezuma
   env_kwargs: {}                 # the RAM id scales its bytes itself

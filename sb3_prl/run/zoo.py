@@ -77,12 +77,22 @@ __all__ = [
 
 def register_algos() -> None:
     """Add ``hdqn`` and ``prl_dqn`` to rl-zoo's algorithms, sampler and converter tables
-    (idempotent): rl-zoo's documented extension points, rl-zoo itself untouched."""
+    (idempotent): rl-zoo's documented extension points, rl-zoo itself untouched.
+
+    rl-zoo evaluates a ``replay_buffer_class`` written as a string in its own module,
+    so ``sb3_prl`` is made a name there too: the zoo entries' n-step buffer
+    (``sb3_prl.learn.buffers.DictNStepReplayBuffer``) then resolves under ``sb3-prl zoo``.
+    """
     import rl_zoo3
+    import rl_zoo3.exp_manager
     import rl_zoo3.hyperparams_opt
     import rl_zoo3.utils
 
+    import sb3_prl
+    import sb3_prl.learn.buffers  # the attribute path the entries name
     from sb3_prl.learn.hdqn import HDQN
+
+    vars(rl_zoo3.exp_manager).setdefault("sb3_prl", sb3_prl)
 
     for table in (rl_zoo3.utils.ALGOS, rl_zoo3.ALGOS):
         table.setdefault("hdqn", HDQN)
