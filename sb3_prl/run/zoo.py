@@ -88,8 +88,7 @@ def register_algos() -> None:
     import rl_zoo3.hyperparams_opt
     import rl_zoo3.utils
 
-    import sb3_prl
-    import sb3_prl.learn.buffers  # the attribute path the entries name
+    import sb3_prl.learn.buffers  # binds sb3_prl, with the attribute path the entries name
     from sb3_prl.learn.hdqn import HDQN
 
     vars(rl_zoo3.exp_manager).setdefault("sb3_prl", sb3_prl)
