@@ -37,7 +37,7 @@ sb3_prl/KeyDoor-v0:
 # used: plain "future" relabelling paid the agent for facts that already held.
 # Stock DQN's share of the recipe (docs/results.md, "Montezuma ablation"): terminal
 # subgoal timeouts, 3-step returns and γ 0.95. With them stock DQN opens the door (500k
-# steps: 100% of the final greedy games on seed 0; on seed 1 0% greedy, stuck at one
+# steps: 100%, 0% and 76% of the final greedy games on seeds 0-2; seed 1 stuck at one
 # jump, 78% at ε 0.05), where γ 0.99 alone opened none (300k, seed 0). `--algo prl_dqn`
 # (prl_dqn.yml) adds ε per subgoal and Double DQN targets: use it for greedy play.
 sb3_prl/MontezumaRevenge-PRL-v0: &montezuma
