@@ -11,9 +11,11 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
+from stable_baselines3 import DQN
 
 from sb3_prl.core.wrapper import find_prl_wrapper
 from sb3_prl.learn.buffers import DictNStepReplayBuffer
+from sb3_prl.learn.dqn import PRLDQN
 from sb3_prl.run.config import TrainConfig, apply_zoo_defaults
 from sb3_prl.run.envs import make_env
 from sb3_prl.run.models import build_model
@@ -36,9 +38,11 @@ def test_prl_dqn_reads_its_own_entry_then_dqns() -> None:
     assert "subgoal_exploration" not in stock and "double_q" not in stock
 
 
-def test_the_registered_id_with_prl_dqn_builds_the_whole_recipe() -> None:
+@pytest.mark.parametrize("algo", ["prl_dqn", "dqn"])
+def test_the_registered_id_builds_the_recipe_its_algo_carries(algo: str) -> None:
+    """prl_dqn: the whole recipe; stock DQN: the timeouts, 3-step returns and gamma."""
     pytest.importorskip("ale_py")
-    config = TrainConfig(env_id=MONTEZUMA, algo="prl_dqn")
+    config = TrainConfig(env_id=MONTEZUMA, algo=algo)
     apply_zoo_defaults(config)
     env = make_env(config)
     model = build_model(config, env, buffer_size=64, learning_starts=0)
@@ -46,21 +50,11 @@ def test_the_registered_id_with_prl_dqn_builds_the_whole_recipe() -> None:
     assert prl is not None and prl.timeout_terminates and prl.max_subgoal_steps == 200
     assert isinstance(model.replay_buffer, DictNStepReplayBuffer)
     assert model.replay_buffer.n_steps == 3 and model.gamma == 0.95
-    assert model.subgoal_exploration is not None and model.double_q
-    env.close()
-
-
-def test_the_registered_id_with_stock_dqn_builds_its_share_of_the_recipe() -> None:
-    pytest.importorskip("ale_py")
-    config = TrainConfig(env_id=MONTEZUMA, algo="dqn")
-    apply_zoo_defaults(config)
-    env = make_env(config)
-    model = build_model(config, env, buffer_size=64, learning_starts=0)
-    prl = find_prl_wrapper(env)
-    assert prl is not None and prl.timeout_terminates and prl.max_subgoal_steps == 200
-    assert type(model).__name__ == "DQN"  # stock SB3, no PRLDQN
-    assert isinstance(model.replay_buffer, DictNStepReplayBuffer)
-    assert model.replay_buffer.n_steps == 3 and model.gamma == 0.95
+    if algo == "dqn":
+        assert type(model) is DQN  # stock SB3, untouched
+    else:
+        assert isinstance(model, PRLDQN) and model.double_q
+        assert model.subgoal_exploration is not None
     env.close()
 
 
