@@ -84,7 +84,7 @@ class Args:
     batch_size: int = 64  # transitions per gradient step
     gamma: float = 0.99  # the discount of every method
     exploration_fraction: float = 0.2  # DQN's global schedule (prl-dqn, dqn, h-DQN)
-    exploration_final_eps: float = 0.05  # the ε that schedule ends at
+    exploration_final_eps: float = 0.05  # the ε that schedule ends at; prl-eps: each subgoal's floor
     anneal_attempts: int = 500  # prl-eps: attempts over which a subgoal's ε anneals
     anneal_on: Literal["attempts", "successes"] = "attempts"  # prl-eps: what anneals ε
     restore_prob: float = 0.5  # curriculum: after a failure, restore an archived start
@@ -95,7 +95,8 @@ class Args:
     timeout_terminates: bool = False  # a subgoal timeout is a failure, not a truncation
     n_steps: int = 1  # n-step returns (sb3_prl.buffers.DictNStepReplayBuffer) when > 1
     double_q: bool = False  # prl-eps: Double DQN targets (PRLDQN(double_q=True))
-    target_update_interval: int = 2_000  # agent steps between two target-network copies
+    target_update_interval: int = 2_000  # agent steps between two target-network updates
+    tau: float = 1.0  # the target's update: 1 copies, < 1 is a Polyak average (DQN's tau)
     ppo_envs: int = 8  # ppo-rnd: envs of its rollouts (one process, as DQN's one env)
     rnd_coef: float = 1.0  # ppo-rnd: weight of the normalised novelty bonus
     keep_eval_models: bool = False  # save the model at every point of the curve, to replay dips
@@ -153,6 +154,7 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         "gamma": args.gamma,
         "train_freq": 4,
         "target_update_interval": args.target_update_interval,
+        "tau": args.tau,
         "exploration_fraction": args.exploration_fraction,
         "exploration_final_eps": args.exploration_final_eps,
         "seed": seed,
@@ -165,7 +167,11 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         hyper["replay_buffer_class"] = DictNStepReplayBuffer
         hyper["replay_buffer_kwargs"] = {"n_steps": args.n_steps, "gamma": args.gamma}
     if method == "prl-eps":
-        exploration = {"anneal_attempts": args.anneal_attempts, "anneal_on": args.anneal_on}
+        exploration = {
+            "anneal_attempts": args.anneal_attempts,
+            "anneal_on": args.anneal_on,
+            "final_eps": args.exploration_final_eps,
+        }
         return PRLDQN(
             "MultiInputPolicy",
             env,

@@ -45,6 +45,13 @@ ROWS = [
         f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
         "--double-q --variant tt+nstep3+ledges+g95+ddqn --steps 1000000 --seeds S",
     ),
+    (
+        "- curriculum, + Double DQN, + Polyak targets (tau 0.005), + eps floor 0.01 per subgoal",
+        "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
+        "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
+        "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01 --steps 1000000 --seeds S",
+    ),
     # One lever removed from the standard-protocol configuration (the shipped prl_dqn.yml
     # recipe, no restores), 500k steps as the ablation asks.
     (
