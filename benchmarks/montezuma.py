@@ -84,7 +84,7 @@ class Args:
     batch_size: int = 64  # transitions per gradient step
     gamma: float = 0.99  # the discount of every method
     exploration_fraction: float = 0.2  # DQN's global schedule (prl-dqn, dqn, h-DQN)
-    exploration_final_eps: float = 0.05  # the ε that schedule ends at; prl-eps: each subgoal's floor
+    exploration_final_eps: float = 0.05  # where that schedule ends; prl-eps: each subgoal's floor
     anneal_attempts: int = 500  # prl-eps: attempts over which a subgoal's ε anneals
     anneal_on: Literal["attempts", "successes"] = "attempts"  # prl-eps: what anneals ε
     restore_prob: float = 0.5  # curriculum: after a failure, restore an archived start
