@@ -54,6 +54,7 @@ sb3_prl/MontezumaRevenge-PRL-v0: &montezuma
   gamma: 0.95                    # the no-op gap (1 - γ)·V is 5x wider than at 0.99
   train_freq: 4
   target_update_interval: 2000
+  tau: 1.0                       # a copy of the online network, no Polyak average
   exploration_fraction: 0.1      # ε at 0.05 after 100k steps, as in the measured runs
   exploration_final_eps: 0.05
   policy_kwargs: "dict(net_arch=[256, 256])"

@@ -20,6 +20,7 @@ sb3_prl/MontezumaRevenge-PRL-v0:
   gamma: 0.95                    # the no-op gap (1 - γ)·V is 5x wider than at 0.99
   train_freq: 4
   target_update_interval: 2000
+  tau: 1.0
   exploration_fraction: 0.2
   exploration_final_eps: 0.05
   policy_kwargs: "dict(net_arch=[256, 256])"
@@ -27,4 +28,5 @@ sb3_prl/MontezumaRevenge-PRL-v0:
   replay_buffer_kwargs: "dict(n_steps=3, gamma=0.95)"
   subgoal_exploration:
     anneal_attempts: 500
+    final_eps: 0.05
   double_q: true                 # stable greedy curves on 3 of 5 seeds, 1 of 3 without
