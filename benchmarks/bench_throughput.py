@@ -7,8 +7,9 @@ configuration's steps/s over plain SB3 DQN's on ALE's own RAM Box with ``MlpPoli
 (``dqn-box``: the run a user would compare with; target 0.95). ``dqn`` is the same
 flat DQN on the PRL env's Dict of one key, which separates the Dict path's cost. Each
 configuration runs ``--repeats`` times, interleaved, and the median is kept.
-``prl-eps+nstep+ddqn`` has the algorithmic levers of zoo_configs/prl_dqn.yml (ε per
-subgoal, 3-step returns, Double DQN targets; the shared settings below otherwise);
+``prl-eps+nstep+ddqn+polyak`` has the algorithmic levers of zoo_configs/prl_dqn.yml (ε
+per subgoal, 3-step returns, Double DQN targets, Polyak target updates; the shared
+settings below otherwise), ``prl-eps+nstep+ddqn`` the same with DQN's target copies;
 ``+subproc2`` runs it on two envs in a ``SubprocVecEnv``, one process each, with two
 gradient steps per rollout so that updates per transition stay the same: it needs two
 free cores.
@@ -52,6 +53,7 @@ CONFIGS = (
     "prl-eps+curriculum",
     "prl-eps+curriculum+nstep",
     "prl-eps+nstep+ddqn",
+    "prl-eps+nstep+ddqn+polyak",
     "prl-eps+nstep+ddqn+subproc2",
 )
 BASE = "dqn-box"  # the run a user compares with: SB3's DQN on ALE's own RAM Box
@@ -112,6 +114,8 @@ def build(config: str) -> tuple[Callable[[], Any], str]:
 
     if "ddqn" in parts:
         extra["double_q"] = True
+    if "polyak" in parts:  # prl_dqn.yml's: a Polyak average at every gradient step
+        extra.update(tau=0.005, target_update_interval=4)
 
     def one_env() -> gym.Env:
         env: gym.Env = prl_env(max_game_steps=27_000)
@@ -124,8 +128,8 @@ def build(config: str) -> tuple[Callable[[], Any], str]:
         if "subproc2" in parts:
             extra["gradient_steps"] = 2  # the same updates per transition as one env
         if "prl-eps" in parts:
-            return PRLDQN("MultiInputPolicy", env, subgoal_exploration={}, **HYPER, **extra)
-        return DQN("MultiInputPolicy", env, **HYPER, **extra)
+            return PRLDQN("MultiInputPolicy", env, subgoal_exploration={}, **{**HYPER, **extra})
+        return DQN("MultiInputPolicy", env, **{**HYPER, **extra})
 
     return make, "PRL env, " + ", ".join(sorted(parts))
 

@@ -103,6 +103,7 @@ def test_the_documented_command_line_keeps_its_meaning_and_its_record_keys(
     added = {  # options newer than the stored run: their defaults are what it ran with
         "double_q": False,
         "target_update_interval": 2_000,
+        "tau": 1.0,
         "keep_eval_models": False,
         "ppo_envs": 8,
         "rnd_coef": 1.0,

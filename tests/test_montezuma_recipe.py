@@ -65,7 +65,8 @@ RECIPES = {
         "prl-eps",
         "PRLDQN",
         "--methods prl-eps --protocols standard --timeout-terminates --n-steps 3 --gamma 0.95 "
-        "--double-q --variant tt+nstep3+ledges+g95+ddqn --steps 1000000 --seeds 0",
+        "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
+        "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01 --steps 1000000 --seeds 0",
     ),
     "dqn": (
         "prl-dqn",
