@@ -30,4 +30,4 @@ sb3_prl/MontezumaRevenge-PRL-v0:
   subgoal_exploration:
     anneal_attempts: 500
     final_eps: 0.01              # a mastered skill explores 1% of its steps, not 5%
-  double_q: true                 # with tau and the 0.01 floor: stable on 4 of 4 seeds
+  double_q: true                 # with tau and the 0.01 floor: stable on 5 of 5 seeds
