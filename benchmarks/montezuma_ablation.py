@@ -52,8 +52,8 @@ ROWS = [
         "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01 --steps 1000000 --seeds S",
     ),
-    # One lever removed from the standard-protocol configuration (the shipped prl_dqn.yml
-    # recipe, no restores), 500k steps as the ablation asks.
+    # One lever removed from the standard-protocol configuration without Double DQN (no
+    # restores; prl_dqn.yml now adds Double DQN, Polyak and the 0.01 floor), 500k steps.
     (
         "- curriculum - eps per subgoal (stock DQN's global schedule)",
         "prl-dqn+tt+nstep3+ledges+g95_standard",
