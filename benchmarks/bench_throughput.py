@@ -10,9 +10,15 @@ configuration runs ``--repeats`` times, interleaved, and the median is kept.
 ``prl-eps+nstep+ddqn+polyak`` has the algorithmic levers of zoo_configs/prl_dqn.yml (ε
 per subgoal, 3-step returns, Double DQN targets, Polyak target updates; the shared
 settings below otherwise), ``prl-eps+nstep+ddqn`` the same with DQN's target copies;
+``+polyak16`` averages about as fast (tau 0.02) at every fourth gradient step.
 ``+subproc2`` runs it on two envs in a ``SubprocVecEnv``, one process each, with two
 gradient steps per rollout so that updates per transition stay the same: it needs two
 free cores.
+
+Whole-run ratios swing by several percent from one run to the next, more than a cheap
+lever costs. So each DQN configuration's per-step bookkeeping, DQN's ``_on_step`` (the
+target update and the ε schedule: the part Polyak updates change), is also timed alone,
+``--calls`` times on a trained model, in microseconds per environment step.
 
     python benchmarks/bench_throughput.py
 
@@ -54,6 +60,7 @@ CONFIGS = (
     "prl-eps+curriculum+nstep",
     "prl-eps+nstep+ddqn",
     "prl-eps+nstep+ddqn+polyak",
+    "prl-eps+nstep+ddqn+polyak16",
     "prl-eps+nstep+ddqn+subproc2",
 )
 BASE = "dqn-box"  # the run a user compares with: SB3's DQN on ALE's own RAM Box
@@ -65,6 +72,7 @@ class Args:
     repeats: int = 3  # runs per configuration, interleaved; the median is kept
     configs: str = comma_list(",".join(CONFIGS), choices=CONFIGS)  # "dqn-box" sets the ratio
     out: str = str(RESULTS / "throughput.json")  # the JSON record
+    calls: int = 20_000  # DQN._on_step calls timed per configuration (0: skip)
 
 
 HYPER: dict[str, Any] = {
@@ -114,8 +122,10 @@ def build(config: str) -> tuple[Callable[[], Any], str]:
 
     if "ddqn" in parts:
         extra["double_q"] = True
-    if "polyak" in parts:  # prl_dqn.yml's: a Polyak average at every gradient step
+    if "polyak" in parts:  # a Polyak average at every gradient step
         extra.update(tau=0.005, target_update_interval=4)
+    if "polyak16" in parts:  # about the same average, every fourth gradient step
+        extra.update(tau=0.02, target_update_interval=16)
 
     def one_env() -> gym.Env:
         env: gym.Env = prl_env(max_game_steps=27_000)
@@ -134,20 +144,33 @@ def build(config: str) -> tuple[Callable[[], Any], str]:
     return make, "PRL env, " + ", ".join(sorted(parts))
 
 
+def on_step_us(model: Any, calls: int) -> float | None:
+    """Microseconds of DQN's own ``_on_step`` (target update, ε schedule) per env step."""
+    if not isinstance(model, DQN) or calls <= 0:
+        return None
+    start = time.perf_counter()
+    for _ in range(calls):
+        DQN._on_step(model)
+    return (time.perf_counter() - start) / calls * 1e6
+
+
 def main(args: Args) -> None:
     torch.set_num_threads(1)
     configs = args.configs.split(",")
     timings: dict[str, list[float]] = {c: [] for c in configs}
+    bookkeeping: dict[str, float | None] = {}
     for _ in range(args.repeats):
         for config in configs:
             model = build(config)[0]()
             start = time.perf_counter()
             model.learn(args.steps)
             timings[config].append(args.steps / (time.perf_counter() - start))
+            if len(timings[config]) == 1:
+                bookkeeping[config] = on_step_us(model, args.calls)
             model.env.close()
     base = statistics.median(timings[BASE]) if BASE in timings else None
     records = []
-    print(f"{'config':<32}{'steps/s':>9}{'ratio to ' + BASE:>18}")
+    print(f"{'config':<32}{'steps/s':>9}{'ratio to ' + BASE:>18}{'_on_step us/step':>18}")
     for config in configs:
         rate = statistics.median(timings[config])
         ratio = rate / base if base else None
@@ -158,9 +181,17 @@ def main(args: Args) -> None:
                 "steps_per_s": round(rate, 1),
                 "all_steps_per_s": [round(t, 1) for t in timings[config]],
                 "ratio_to_dqn_box": None if ratio is None else round(ratio, 3),
+                "on_step_us_per_step": _round(bookkeeping.get(config)),
+                "on_step_share": _round(
+                    None if bookkeeping.get(config) is None else bookkeeping[config] * rate / 1e6, 4
+                ),
             }
         )
-        print(f"{config:<32}{rate:>9.0f}{ratio if ratio else float('nan'):>18.2f}")
+        us = bookkeeping.get(config)
+        print(
+            f"{config:<32}{rate:>9.0f}{ratio if ratio else float('nan'):>18.2f}"
+            f"{us if us is not None else float('nan'):>18.1f}"
+        )
     out = {
         "steps": args.steps,
         "repeats": args.repeats,
@@ -170,6 +201,10 @@ def main(args: Args) -> None:
     }
     Path(args.out).write_text(json.dumps(out, indent=2))
     print(f"wrote {args.out}")
+
+
+def _round(value: float | None, digits: int = 1) -> float | None:
+    return None if value is None else round(value, digits)
 
 
 if __name__ == "__main__":
