@@ -2,7 +2,7 @@ env_id: sb3_prl/MontezumaRevenge-PRL-v0
 algo: prl_dqn
 policy: MultiInputPolicy
 total_timesteps: 1000000
-seed: 1
+seed: 0
 env_kwargs:
   scale_ram: true
   max_subgoal_steps: 200
@@ -15,15 +15,17 @@ hyperparams:
   batch_size: 64
   gamma: 0.95
   train_freq: 4
-  target_update_interval: 2000
+  target_update_interval: 4
+  tau: 0.005
   exploration_fraction: 0.2
-  exploration_final_eps: 0.05
+  exploration_final_eps: 0.01
   policy_kwargs: dict(net_arch=[256, 256])
-  replay_buffer_class: sb3_prl.buffers.DictNStepReplayBuffer
+  replay_buffer_class: sb3_prl.learn.buffers.DictNStepReplayBuffer
   replay_buffer_kwargs: dict(n_steps=3, gamma=0.95)
   subgoal_exploration:
     anneal_attempts: 500
-    anneal_on: attempts
+    final_eps: 0.01
+  double_q: true
 n_eval_games: 50
 name: montezuma-prl-dqn
 runs_dir: runs
