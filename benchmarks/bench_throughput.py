@@ -20,6 +20,12 @@ lever costs. So each DQN configuration's per-step bookkeeping, DQN's ``_on_step`
 target update and the ε schedule: the part Polyak updates change), is also timed alone,
 ``--calls`` times on a trained model, in microseconds per environment step.
 
+``--profile N`` runs each configuration once more for N steps under cProfile and
+records where its time goes: the environment's step (emulator, detector, planner,
+wrappers), the replay buffer's add and sample, the gradient step, the target update,
+the action choice and the deep copies of infos and observations that SB3 makes. The
+parts nest (a sample is inside the gradient step), so they do not sum to the whole.
+
     python benchmarks/bench_throughput.py
 
 Writes benchmarks/results/throughput.json.
@@ -27,7 +33,9 @@ Writes benchmarks/results/throughput.json.
 
 from __future__ import annotations
 
+import cProfile
 import json
+import pstats
 import statistics
 import sys
 import time
@@ -73,6 +81,7 @@ class Args:
     configs: str = comma_list(",".join(CONFIGS), choices=CONFIGS)  # "dqn-box" sets the ratio
     out: str = str(RESULTS / "throughput.json")  # the JSON record
     calls: int = 20_000  # DQN._on_step calls timed per configuration (0: skip)
+    profile: int = 0  # steps of one more run per configuration under cProfile (0: skip)
 
 
 HYPER: dict[str, Any] = {
@@ -154,6 +163,44 @@ def on_step_us(model: Any, calls: int) -> float | None:
     return (time.perf_counter() - start) / calls * 1e6
 
 
+PARTS: dict[str, tuple[tuple[str, str], ...]] = {
+    # part: (path fragment, function name) of the functions whose cumulative time it is
+    "env_step": (("vec_env/dummy_vec_env.py", "step_wait"), ("vec_env/base_vec_env.py", "step")),
+    "buffer_add": (("buffers.py", "add"),),
+    "buffer_sample": (("buffers.py", "sample"),),
+    "train": (("dqn/dqn.py", "train"), ("sb3_prl/learn/dqn.py", "train")),
+    "target_update": (("common/utils.py", "polyak_update"),),
+    "act": (("off_policy_algorithm.py", "_sample_action"), ("sb3_prl/", "_sample_action")),
+    "deepcopy": (("copy.py", "deepcopy"),),
+}
+
+
+def profile_parts(model: Any, steps: int) -> dict[str, float]:
+    """Seconds of one ``learn(steps)`` under cProfile, in total and per part (PARTS).
+
+    A part is the largest cumulative time of its functions, not their sum: an override
+    that calls ``super()`` would otherwise count twice.
+    """
+    profiler = cProfile.Profile()
+    profiler.enable()
+    model.learn(steps)
+    profiler.disable()
+    stats: dict[Any, Any] = pstats.Stats(profiler).stats  # type: ignore[attr-defined]
+    total = max(ct for (_, _, name), (_, _, _, ct, _) in stats.items() if name == "learn")
+    parts = {"total": total}
+    for part, functions in PARTS.items():
+        parts[part] = max(
+            (
+                ct
+                for (path, _, name), (_, _, _, ct, _) in stats.items()
+                for fragment, function in functions
+                if name == function and fragment in Path(path).as_posix()
+            ),
+            default=0.0,
+        )
+    return {part: round(seconds, 3) for part, seconds in parts.items()}
+
+
 def main(args: Args) -> None:
     torch.set_num_threads(1)
     configs = args.configs.split(",")
@@ -168,6 +215,11 @@ def main(args: Args) -> None:
             if len(timings[config]) == 1:
                 bookkeeping[config] = on_step_us(model, args.calls)
             model.env.close()
+    profiles: dict[str, dict[str, float]] = {}
+    for config in configs if args.profile > 0 else ():
+        model = build(config)[0]()
+        profiles[config] = profile_parts(model, args.profile)
+        model.env.close()
     base = statistics.median(timings[BASE]) if BASE in timings else None
     records = []
     print(f"{'config':<32}{'steps/s':>9}{'ratio to ' + BASE:>18}{'_on_step us/step':>18}")
@@ -185,6 +237,7 @@ def main(args: Args) -> None:
                 "on_step_share": _round(
                     None if bookkeeping.get(config) is None else bookkeeping[config] * rate / 1e6, 4
                 ),
+                "profile_s": profiles.get(config),
             }
         )
         us = bookkeeping.get(config)
@@ -192,8 +245,15 @@ def main(args: Args) -> None:
             f"{config:<32}{rate:>9.0f}{ratio if ratio else float('nan'):>18.2f}"
             f"{us if us is not None else float('nan'):>18.1f}"
         )
+    if profiles:
+        print(f"\nseconds of {args.profile} steps under cProfile (parts nest)")
+        names = ["total", *PARTS]
+        print(f"{'config':<32}" + "".join(f"{name:>14}" for name in names))
+        for config, parts in profiles.items():
+            print(f"{config:<32}" + "".join(f"{parts[name]:>14.2f}" for name in names))
     out = {
         "steps": args.steps,
+        "profile_steps": args.profile,
         "repeats": args.repeats,
         "hyperparameters": {k: v for k, v in HYPER.items() if k != "policy_kwargs"},
         "records": records,

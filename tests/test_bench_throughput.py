@@ -1,0 +1,37 @@
+"""The throughput benchmark's profile says where a training run's time goes, part by part."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import torch
+from benchmark_scripts import load_script
+from stable_baselines3 import DQN
+
+torch.set_num_threads(1)
+bench = load_script("bench_throughput.py", "bench_throughput")
+
+
+def small_dqn(**kwargs: object) -> DQN:
+    return DQN(
+        "MlpPolicy",
+        gym.make("CartPole-v1"),
+        learning_starts=100,
+        train_freq=4,
+        policy_kwargs={"net_arch": [16]},
+        seed=0,
+        device="cpu",
+        **kwargs,
+    )
+
+
+def test_a_profile_finds_each_part_inside_the_whole_run() -> None:
+    parts = bench.profile_parts(small_dqn(tau=0.1, target_update_interval=4), 400)
+    assert set(parts) == {"total", *bench.PARTS}
+    for part in ("env_step", "buffer_add", "buffer_sample", "train", "target_update", "act"):
+        assert 0 < parts[part] < parts["total"], part
+    assert parts["buffer_sample"] < parts["train"]  # a sample is part of a gradient step
+
+
+def test_a_run_that_never_updates_its_target_profiles_no_update() -> None:
+    parts = bench.profile_parts(small_dqn(target_update_interval=10_000), 300)
+    assert parts["target_update"] == 0.0 and parts["train"] > 0
