@@ -51,10 +51,12 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
 from sb3_prl.callbacks import SubgoalMetricsCallback
 from sb3_prl.common import contract as keys
+from sb3_prl.common.errors import ConfigError
 from sb3_prl.curriculum import SubgoalCurriculum
 from sb3_prl.dqn import PRLDQN
 from sb3_prl.envs.montezuma import make_montezuma_env
 from sb3_prl.evaluation import evaluate_games
+from sb3_prl.run.hyperparams import learning_rate
 from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -78,7 +80,7 @@ class Args:
     frameskip: int = 4  # emulator frames per agent step
     max_game_steps: int = 27_000  # a training game's limit: ALE v5's 108,000 frames
     max_subgoal_steps: int = 200  # agent steps an attempt at a subgoal may take
-    learning_rate: float = 1e-4  # Adam's, for every method
+    learning_rate: str = "1e-4"  # Adam's, for every method: a number or rl-zoo's lin_X (X to 0)
     buffer_size: int = 200_000  # transitions the replay buffer keeps
     learning_starts: int = 10_000  # agent steps of random play before learning
     batch_size: int = 64  # transitions per gradient step
@@ -147,7 +149,7 @@ def make_env(method: str, protocol: str, args: Args, *, evaluation: bool = False
 
 def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
     hyper: dict[str, Any] = {
-        "learning_rate": args.learning_rate,
+        "learning_rate": learning_rate(args.learning_rate, "--learning-rate"),
         "buffer_size": args.buffer_size,
         "learning_starts": args.learning_starts,
         "batch_size": args.batch_size,
@@ -300,6 +302,16 @@ def portable(settings: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def settings_record(args: Args) -> dict[str, Any]:
+    """The run's settings as its JSON keeps them: portable paths, and a learning rate
+    that is a number stored as one (a ``lin_X`` schedule stays its string)."""
+    settings = portable(asdict(args))
+    rate = learning_rate(args.learning_rate, "--learning-rate")
+    if isinstance(rate, float):
+        settings["learning_rate"] = rate
+    return settings
+
+
 def reached_per_game(result: Any) -> float:
     """Subgoals a greedy game reached on average: how far along the plan play gets."""
     reached = sum(
@@ -391,7 +403,7 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
         "steps_per_s": round(args.steps / train_s, 1),
         "subgoals": metrics.summary() if method not in FLAT else {},
         "exploration": model.subgoal_exploration.summary() if method == "prl-eps" else {},
-        "settings": portable(asdict(args)),
+        "settings": settings_record(args),
         "note": "eval: whole games from real resets, sticky actions on, no restores, a game "
         f"capped at {args.eval_max_game_steps} steps; training episodes are games (real "
         "reset to door, game over or time limit), restores included in their rewards",
@@ -472,6 +484,10 @@ def summarize(out: Path) -> list[dict[str, Any]]:
 
 def main(args: Args) -> None:
     torch.set_num_threads(args.threads)
+    try:  # a bad value fails before any run
+        learning_rate(args.learning_rate, "--learning-rate")
+    except ConfigError as error:
+        raise SystemExit(f"montezuma.py: {error}") from None
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if args.summarize:

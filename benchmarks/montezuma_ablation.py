@@ -52,6 +52,22 @@ ROWS = [
         "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01 --steps 1000000 --seeds S",
     ),
+    (
+        "the same, learning rate 2e-4 (1e-4 above): a lever for the Figure 5 measure",
+        "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lr2e-4_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
+        "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
+        "--learning-rate 0.0002 --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lr2e-4 "
+        "--steps 1000000 --seeds S",
+    ),
+    (
+        "the same, learning rate lin_2e-4 (2e-4 decayed linearly to 0 over the run)",
+        "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2e-4_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
+        "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
+        "--learning-rate lin_2e-4 --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2e-4 "
+        "--steps 1000000 --seeds S",
+    ),
     # One lever removed from the standard-protocol configuration without Double DQN (no
     # restores; prl_dqn.yml now adds Double DQN, Polyak and the 0.01 floor), 500k steps.
     (

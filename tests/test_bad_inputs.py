@@ -321,3 +321,15 @@ def test_the_cli_reports_bad_input_in_one_line_but_lets_a_bug_raise(
     monkeypatch.setattr(sb3_prl.cli, "_plan", buggy)
     with pytest.raises(ValueError, match="an internal bug"):
         main(["plan", str(DOMAIN), str(PROBLEM)])
+
+
+def test_a_learning_rate_is_a_number_or_rl_zoos_linear_schedule() -> None:
+    from sb3_prl.run.hyperparams import algo_kwargs, learning_rate
+
+    assert learning_rate("2e-4") == learning_rate(2e-4) == 2e-4
+    schedule = algo_kwargs({"learning_rate": "lin_2e-4"})["learning_rate"]
+    assert schedule(1.0) == pytest.approx(2e-4) and schedule(0.25) == pytest.approx(5e-5)
+    for bad, why in (("lin_fast", "a number"), ("0", "> 0"), ("-1e-4", "> 0"), (True, "a number")):
+        with pytest.raises(ConfigError, match="learning_rate=") as error:
+            learning_rate(bad)
+        assert repr(bad) in str(error.value) and why in str(error.value)

@@ -4,7 +4,6 @@ after the final evaluation can fail."""
 from __future__ import annotations
 
 import json
-from dataclasses import asdict
 from pathlib import Path
 from types import ModuleType, SimpleNamespace
 from typing import Any
@@ -99,7 +98,7 @@ def test_the_documented_command_line_keeps_its_meaning_and_its_record_keys(
     )
     stored = ROOT / "benchmarks/results/montezuma/prl-eps+tt+nstep3+ledges+g95_curriculum_s1.json"
     settings = json.loads(stored.read_text())["settings"]
-    now = montezuma.portable(asdict(args))
+    now = montezuma.settings_record(args)
     added = {  # options newer than the stored run: their defaults are what it ran with
         "double_q": False,
         "target_update_interval": 2_000,

@@ -60,6 +60,25 @@ def literal(text: str, policy: ImportPolicy, what: str) -> Any:
         raise ConfigError(f"{policy.source}: {what}={text!r} cannot be read: {error}") from error
 
 
+def learning_rate(value: float | str, what: str = "learning_rate") -> float | LinearSchedule:
+    """A learning rate as rl-zoo writes it: a number, or ``lin_X`` (X decayed linearly to
+    0 over the run, SB3's progress from 1 to 0).
+
+    :raises ConfigError: naming ``what`` and the value, for anything else.
+    """
+    linear = isinstance(value, str) and value.startswith("lin_")
+    text = value[4:] if linear and isinstance(value, str) else value
+    try:
+        if isinstance(text, bool):
+            raise ValueError(text)
+        rate = float(text)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{what}={value!r}: a number or rl-zoo's lin_X is needed") from None
+    if not rate > 0:
+        raise ConfigError(f"{what}={value!r}: a learning rate must be > 0")
+    return LinearSchedule(rate, 0.0, 1.0) if linear else rate
+
+
 def algo_kwargs(
     hyperparams: Mapping[str, Any], policy: ImportPolicy | None = None
 ) -> dict[str, Any]:
@@ -71,7 +90,7 @@ def algo_kwargs(
         if not isinstance(item, str):
             continue
         if key in ("learning_rate", "meta_learning_rate") and item.startswith("lin_"):
-            kwargs[key] = LinearSchedule(float(item[4:]), 0.0, 1.0)  # rl-zoo's lin_X
+            kwargs[key] = learning_rate(item, key)
         elif key in ("policy_kwargs", "replay_buffer_kwargs") or key.endswith("_class"):
             kwargs[key] = literal(item, policy, key)
     return kwargs
