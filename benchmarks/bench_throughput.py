@@ -170,7 +170,7 @@ PARTS: dict[str, tuple[tuple[str, str], ...]] = {
     "buffer_sample": (("buffers.py", "sample"),),
     "train": (("dqn/dqn.py", "train"), ("sb3_prl/learn/dqn.py", "train")),
     "target_update": (("common/utils.py", "polyak_update"),),
-    "act": (("off_policy_algorithm.py", "_sample_action"), ("sb3_prl/", "_sample_action")),
+    "act": (("off_policy_algorithm.py", "_sample_action"),),
     "deepcopy": (("copy.py", "deepcopy"),),
 }
 

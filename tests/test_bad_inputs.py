@@ -329,7 +329,18 @@ def test_a_learning_rate_is_a_number_or_rl_zoos_linear_schedule() -> None:
     assert learning_rate("2e-4") == learning_rate(2e-4) == 2e-4
     schedule = algo_kwargs({"learning_rate": "lin_2e-4"})["learning_rate"]
     assert schedule(1.0) == pytest.approx(2e-4) and schedule(0.25) == pytest.approx(5e-5)
-    for bad, why in (("lin_fast", "a number"), ("0", "> 0"), ("-1e-4", "> 0"), (True, "a number")):
+    # YAML reads 2e-4 (no dot) as the string "2e-4": a config's string becomes the number.
+    assert algo_kwargs({"learning_rate": "2e-4"})["learning_rate"] == 2e-4
+    for bad, why in (
+        ("lin_fast", "a number"),
+        ("lin_", "a number"),
+        ("0", "> 0"),
+        ("-1e-4", "> 0"),
+        ("inf", "finite"),
+        ("lin_inf", "finite"),
+        ("nan", "finite"),
+        (True, "a number"),
+    ):
         with pytest.raises(ConfigError, match="learning_rate=") as error:
             learning_rate(bad)
         assert repr(bad) in str(error.value) and why in str(error.value)

@@ -35,6 +35,8 @@ def test_the_headline_was_trained_with_the_shipped_recipe() -> None:
     script = load_script("publish_headline.py", "publish_headline")
     assert f"--variant {script.VARIANT.removeprefix('prl-eps+')} " in RECIPES["prl_dqn"][2]
     assert script.MODEL.name.endswith(f"_standard_s{published.seed}_model.zip")
+    # ...and the published weights are that run's final model, byte for byte.
+    assert (HEADLINE / "model.zip").read_bytes() == script.MODEL.read_bytes()
 
 
 def test_the_published_headline_loads_safely_and_opens_the_door() -> None:

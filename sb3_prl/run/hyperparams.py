@@ -8,6 +8,7 @@ only what the :class:`~sb3_prl.run.safe_load.ImportPolicy` allows.
 from __future__ import annotations
 
 import ast
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -74,8 +75,8 @@ def learning_rate(value: float | str, what: str = "learning_rate") -> float | Li
         rate = float(text)
     except (TypeError, ValueError):
         raise ConfigError(f"{what}={value!r}: a number or rl-zoo's lin_X is needed") from None
-    if not rate > 0:
-        raise ConfigError(f"{what}={value!r}: a learning rate must be > 0")
+    if not (math.isfinite(rate) and rate > 0):
+        raise ConfigError(f"{what}={value!r}: a learning rate must be a finite number > 0")
     return LinearSchedule(rate, 0.0, 1.0) if linear else rate
 
 
@@ -89,7 +90,8 @@ def algo_kwargs(
     for key, item in hyperparams.items():
         if not isinstance(item, str):
             continue
-        if key in ("learning_rate", "meta_learning_rate") and item.startswith("lin_"):
+        if key in ("learning_rate", "meta_learning_rate"):
+            # YAML reads 2e-4 (no dot) as a string: the same parser takes it and lin_X.
             kwargs[key] = learning_rate(item, key)
         elif key in ("policy_kwargs", "replay_buffer_kwargs") or key.endswith("_class"):
             kwargs[key] = literal(item, policy, key)
