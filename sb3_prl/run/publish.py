@@ -67,7 +67,7 @@ The planning domain it was trained with is in `domain.pddl` and `problem.pddl`.
 ```python
 from sb3_prl.run.publish import load_published
 
-model, env = load_published("path/to/this/folder")   # unpickles nothing from the zip
+model, env = load_published("path/to/this/folder")  # unpickles nothing from the zip
 ```
 
 or `sb3-prl evaluate path/to/this/folder`.
