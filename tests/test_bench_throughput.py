@@ -35,3 +35,22 @@ def test_a_profile_finds_each_part_inside_the_whole_run() -> None:
 def test_a_run_that_never_updates_its_target_profiles_no_update() -> None:
     parts = bench.profile_parts(small_dqn(target_update_interval=10_000), 300)
     assert parts["target_update"] == 0.0 and parts["train"] > 0
+
+
+def test_prldqns_own_gradient_step_is_the_train_part() -> None:
+    """PRLDQN(double_q=True) replaces DQN.train; its time still lands in "train", once."""
+    from sb3_prl.envs.keydoor import make_keydoor_prl_env
+    from sb3_prl.learn.dqn import PRLDQN
+
+    model = PRLDQN(
+        "MultiInputPolicy",
+        make_keydoor_prl_env(),
+        double_q=True,
+        learning_starts=100,
+        train_freq=4,
+        policy_kwargs={"net_arch": [16]},
+        seed=0,
+        device="cpu",
+    )
+    parts = bench.profile_parts(model, 400)
+    assert 0 < parts["buffer_sample"] < parts["train"] < parts["total"]
