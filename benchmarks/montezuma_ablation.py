@@ -68,6 +68,14 @@ ROWS = [
         "--learning-rate lin_2e-4 --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2e-4 "
         "--steps 1000000 --seeds S",
     ),
+    (
+        "the same, learning rate 2e-4 and eps floor 0 per subgoal (a mastered skill is greedy)",
+        "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor0+lr2e-4_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
+        "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.0 "
+        "--learning-rate 0.0002 --variant tt+nstep3+ledges+g95+ddqn+polyak+floor0+lr2e-4 "
+        "--steps 600000 --seeds S",
+    ),
     # One lever removed from the standard-protocol configuration without Double DQN (no
     # restores; prl_dqn.yml now adds Double DQN, Polyak and the 0.01 floor), 500k steps.
     (
