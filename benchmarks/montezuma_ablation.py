@@ -76,6 +76,14 @@ ROWS = [
         "--learning-rate 0.0002 --variant tt+nstep3+ledges+g95+ddqn+polyak+floor0+lr2e-4 "
         "--steps 600000 --seeds S",
     ),
+    (
+        "the shipped recipe with W read from the screen (detector pixels; RAM observation)",
+        "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+pxdet_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
+        "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
+        "--detector pixels --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+pxdet "
+        "--steps 500000 --seeds S",
+    ),
     # One lever removed from the standard-protocol configuration without Double DQN (no
     # restores; prl_dqn.yml now adds Double DQN, Polyak and the 0.01 floor), 500k steps.
     (
