@@ -25,6 +25,8 @@ from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
 BEST = "--timeout-terminates --n-steps 3 --gamma 0.95"
+# the standard-protocol recipe that prl_dqn.yml ships, less its eps floor
+TARGETS = "--double-q --tau 0.005 --target-update-interval 4"
 ROWS = [
     # (row, run name without the seed, the command of one seed)
     (
@@ -48,39 +50,39 @@ ROWS = [
     (
         "- curriculum, + Double DQN, + Polyak targets (tau 0.005), + eps floor 0.01 per subgoal",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
-        "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        "--exploration-final-eps 0.01 "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01 --steps 1000000 --seeds S",
     ),
     (
         "the same, learning rate 2e-4 (1e-4 above): a lever for the Figure 5 measure",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lr2e-4_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
-        "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        "--exploration-final-eps 0.01 "
         "--learning-rate 0.0002 --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lr2e-4 "
         "--steps 1000000 --seeds S",
     ),
     (
         "the same, learning rate lin_2e-4 (2e-4 decayed linearly to 0 over the run)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2e-4_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
-        "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        "--exploration-final-eps 0.01 "
         "--learning-rate lin_2e-4 --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2e-4 "
         "--steps 1000000 --seeds S",
     ),
     (
         "the same, learning rate 2e-4 and eps floor 0 per subgoal (a mastered skill is greedy)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor0+lr2e-4_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
-        "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.0 "
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        "--exploration-final-eps 0.0 "
         "--learning-rate 0.0002 --variant tt+nstep3+ledges+g95+ddqn+polyak+floor0+lr2e-4 "
         "--steps 600000 --seeds S",
     ),
     (
         "the shipped recipe with W read from the screen (detector pixels; RAM observation)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+pxdet_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
-        "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        "--exploration-final-eps 0.01 "
         "--detector pixels --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+pxdet "
         "--steps 500000 --seeds S",
     ),
