@@ -11,7 +11,13 @@ Random play rarely holds the key, let alone opens a door. ``--model`` plays gree
 of a published model instead, twice: with the RAM detector in the loop (the pixel atoms
 read beside it, step by step) and with the pixel detector in the loop. Then the question
 is the one that matters for learning: does any disagreement change a subgoal's outcome?
-The per-subgoal attempts and successes of the two runs are compared.
+The per-subgoal attempts and successes of the two runs are compared. Those two runs
+part as soon as one step differs (another plan, other actions), so a difference there
+may be chaos, not the detector. The third comparison answers the question exactly: the
+RAM run's actions are replayed, from the same seed, into an env with the pixel detector
+in the loop. The emulator then shows the same frames (sticky actions included), and the
+two sequences of subgoal outcomes, (step, subgoal, outcome) per ended attempt, are
+compared game by game: a game whose sequences are equal had every outcome unchanged.
 
 Run:  python benchmarks/montezuma_detector_agreement.py
 (writes benchmarks/results/montezuma_detector_agreement.json)
@@ -28,10 +34,13 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
 
+from sb3_prl.common import contract as keys
+from sb3_prl.common.contract import attempt_outcome
 from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
 from sb3_prl.detectors.regions import Position
 from sb3_prl.envs.montezuma import PLACES, RAM_BYTES, MontezumaAtoms, make_montezuma_base_env
@@ -158,6 +167,78 @@ class ReadBeside:
         return atoms
 
 
+Event = tuple[int, str, str]
+"""(step of the game, subgoal, outcome) of one ended subgoal attempt."""
+
+
+class Record(gym.Wrapper):
+    """The actions taken and the ended attempts seen, for a replay on the same frames."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.actions: list[int] = []
+        self.events: list[Event] = []
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        self.actions.append(int(action))
+        result = self.env.step(action)
+        _note(self.events, len(self.actions), result[4])
+        return result
+
+
+def _note(events: list[Event], step: int, info: dict[str, Any]) -> None:
+    outcome = attempt_outcome(info)
+    if outcome is not None:
+        events.append((step, str(info[keys.SUBGOAL]), outcome.value))
+
+
+def replay(env: gym.Env, seed: int, actions: list[int], overtime: int = 4) -> list[Event]:
+    """The ended attempts of ``actions`` replayed in ``env`` from a reset with ``seed``.
+
+    As :func:`~sb3_prl.core.evaluation.evaluate_games` plays a game: an episode that
+    ends before the game does is followed by a reset, which goes on with the same game.
+    A goal reached on the recorded game's last step may show on the screen a step later,
+    so a game still going when the actions run out goes on with up to ``overtime``
+    no-ops (action 0) until it ends.
+    """
+    env.reset(seed=seed)
+    events: list[Event] = []
+    for step, action in enumerate([*actions, *[0] * overtime], start=1):
+        _, _, terminated, truncated, info = env.step(action)
+        _note(events, step, info)
+        if keys.GAME_EPISODE in info:
+            if step < len(actions):
+                raise RuntimeError(f"seed {seed}: the replay's game ended at step {step}")
+            break
+        if terminated or truncated:
+            env.reset()
+    return events
+
+
+def same_frames(ram: list[Event], pixels: list[Event]) -> dict[str, Any]:
+    """How two outcome sequences of one game's frames compare.
+
+    The outcomes (subgoal and how its attempt ended, in order) are compared first; where
+    they agree, the steps at which the attempts ended may still differ by a frame or two
+    (a place reached a step later on the screen), reported as ``steps_later``.
+    """
+    pairs = list(zip(ram, pixels, strict=False))
+    first = next((i for i, (a, b) in enumerate(pairs) if a[1:] != b[1:]), None)
+    if first is None and len(ram) != len(pixels):
+        first = len(pairs)
+    agreed = pairs if first is None else pairs[:first]
+    return {
+        "attempts": [len(ram), len(pixels)],
+        "first_difference": None
+        if first is None
+        else [
+            ram[first] if first < len(ram) else None,
+            pixels[first] if first < len(pixels) else None,
+        ],
+        "steps_later": [b[0] - a[0] for a, b in agreed if a[0] != b[0]],
+    }
+
+
 def play_model(args: Args) -> dict:
     """Greedy games of ``args.model``, each detector in the loop in turn, compared."""
     from sb3_prl.core.wrapper import find_prl_wrapper
@@ -166,13 +247,24 @@ def play_model(args: Args) -> dict:
     seeds = list(range(args.games))
     runs: dict[str, dict] = {}
     beside = None
+    recorded: list[Record] = []
     for detector in ("ram", "pixels"):
         model, env = load_published(args.model, detector=detector)
         prl = find_prl_wrapper(env)
         assert prl is not None
         if detector == "ram":  # read the screen beside the RAM, as the loop goes
             prl.atoms_fn = beside = ReadBeside(prl.atoms_fn)
-        games = [evaluate_games(model, env, n_games=1, seed=seed) for seed in seeds]
+            recorded = [Record(env) for _ in seeds]
+            games = [
+                evaluate_games(model, record, n_games=1, seed=seed)
+                for seed, record in zip(seeds, recorded, strict=True)
+            ]
+        else:
+            games = [evaluate_games(model, env, n_games=1, seed=seed) for seed in seeds]
+            replays = {
+                seed: same_frames(record.events, replay(env, seed, record.actions))
+                for seed, record in zip(seeds, recorded, strict=True)
+            }
         env.close()
         attempts: Counter[str] = Counter()
         successes: Counter[str] = Counter()
@@ -200,6 +292,10 @@ def play_model(args: Args) -> dict:
     ]
     return {
         "games": len(seeds),
+        "same_frames_games_whose_outcomes_differ": [
+            seed for seed, replayed in replays.items() if replayed["first_difference"]
+        ],
+        "same_frames": replays,
         "games_whose_outcomes_differ": diverged,
         "atom_reads": beside.read,
         "agreement": beside.agreed / max(beside.read, 1),
@@ -225,6 +321,18 @@ def main_model(args: Args) -> None:
         print(f"{subgoal:<45} {won:>8}/{tried:<6} {other[0]:>11}/{other[1]:<6}")
     print(f"subgoals whose outcomes differ: {result['subgoals_whose_outcomes_differ'] or 'none'}")
     print(f"games (seeds) whose outcomes differ: {result['games_whose_outcomes_differ'] or 'none'}")
+    changed = result["same_frames_games_whose_outcomes_differ"]
+    print(
+        f"on the same frames (the RAM run's actions replayed with pixels in the loop), "
+        f"{len(changed)} of {result['games']} games have an outcome that differs"
+    )
+    for seed in changed:
+        print(f"  seed {seed}: first difference {result['same_frames'][seed]['first_difference']}")
+    later = [n for game in result["same_frames"].values() for n in game["steps_later"]]
+    print(
+        f"attempts that ended with the same outcome, but on another step: {len(later)} "
+        f"(steps later on the screen: {dict(sorted(Counter(later).items()))})"
+    )
     record = {
         "command": " ".join(["python benchmarks/montezuma_detector_agreement.py", *sys.argv[1:]]),
         "args": asdict(args),

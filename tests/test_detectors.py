@@ -369,6 +369,39 @@ def test_lead_never_carries_a_position_out_of_every_region() -> None:
     assert detector.positions["player"] == (26.5, 96.5)  # x led, y kept on the floor
 
 
+def test_a_floor_risen_through_between_two_frames_is_reached() -> None:
+    """A climb off a ladder snaps the player onto a floor, and a jump at once leaves it:
+    the screen, a frame late, shows it below the floor and then above it, never on it."""
+
+    def climber(**kwargs: dict[str, float]) -> PixelDetector:
+        return PixelDetector(
+            {"player": ColourObject(RED, to_ram=TO_RAM)},
+            regions=[Region("(at ladder)", (0, 60, 40, 80)), Region("(at top)", (0, 90, 40, 93))],
+            **kwargs,
+        )
+
+    detector = climber(rise_through={"(at top)": 16})
+    assert detector.atoms(square(blank(), 20, 122, RED)) == ["(at ladder)"]  # y 76.5
+    assert detector.atoms(square(blank(), 20, 113, RED)) == ["(at ladder)"]  # 85.5: sticky
+    assert detector.atoms(square(blank(), 22, 101, RED)) == ["(at top)"]  # 97.5: rose past it
+    assert detector.positions["player"] == (22.5, 91.5)  # where its path crossed the floor
+    assert detector.atoms(square(blank(), 22, 97, RED)) == ["(at top)"]  # sticky in the air
+    for unlisted in (climber(), climber(rise_through={"(at ladder)": 16})):
+        for row in (122, 113, 101):
+            atoms = unlisted.atoms(square(blank(), 20, row, RED))
+        assert atoms == ["(at ladder)"]  # only the regions named are reached so
+    # Falling past it is not a landing, nor is a rise larger than the bound (a respawn).
+    falling = climber(rise_through={"(at top)": 16})
+    falling.atoms(square(blank(), 20, 101, RED))
+    assert falling.atoms(square(blank(), 20, 113, RED)) == []
+    far = climber(rise_through={"(at top)": 10})
+    far.atoms(square(blank(), 20, 113, RED))
+    assert far.atoms(square(blank(), 20, 101, RED)) == []  # rose 12
+    beside = climber(rise_through={"(at top)": 16})  # a path that passes beside the floor's end
+    beside.atoms(square(blank(), 40, 113, RED))
+    assert beside.atoms(square(blank(), 52, 101, RED)) == []
+
+
 def test_pixel_state_round_trips_with_the_lead_history() -> None:
     detector = lead_detector()
     detector.atoms(square(blank(), 38, 100, RED))

@@ -541,3 +541,30 @@ def test_the_screen_shows_a_door_open_on_the_step_the_key_opens_it() -> None:
     env.close()
     assert reward == 400.0 and "(door-open left-door)" in ram  # the last step opens it
     assert pixels == ram
+
+
+def test_both_detectors_see_the_same_places_in_order_where_a_climb_ends_in_a_jump() -> None:
+    """In this greedy game the player climbs off the right ladder and jumps on the next
+    step: the RAM reads the floor at the ladder's top for one step, the screen (a frame
+    late) shows the player below it and then above it. Rising through the floor counts
+    as reaching it, so the pixel atoms visit the same places in the same order."""
+    game = json.loads((Path(__file__).parent / "data" / "montezuma_ladder_game.json").read_text())
+    env = make_montezuma_base_env(
+        "ram",
+        frameskip=game["frameskip"],
+        repeat_action_probability=game["repeat_action_probability"],
+    )
+    env.reset(seed=game["seed"])
+    ram_atoms, pixel_atoms = MontezumaAtoms("ram"), MontezumaAtoms("pixels")
+    routes: dict[str, list[str]] = {"ram": [], "pixels": []}
+    for action in [*game["actions"], 0]:  # the screen shows the open door a step late
+        env.step(action)
+        for name, atoms in (("ram", ram_atoms), ("pixels", pixel_atoms)):
+            place = next((a for a in atoms(env, None, {}) if a.startswith("(at ")), None)
+            if place is not None and place not in routes[name][-1:]:
+                routes[name].append(place)
+    env.close()
+    climb = ["(at right-ladder-bottom)", "(at right-ladder-top)", "(at rope)"]
+    route = routes["ram"]
+    assert any(route[i : i + 3] == climb for i in range(len(route)))
+    assert routes["pixels"] == route

@@ -167,3 +167,51 @@ def test_the_ablation_counts_what_exploration_costs_once_greedy_play_is_perfect(
     assert ablation.exploration_cost(curve[:2], games) == (0, None)
     # Stable: the third evaluation in a row at >= 90% is at 100k, the lowest after it 100%.
     assert ablation.stability(curve) == (100_000, 1.0)
+
+
+def test_same_frames_separates_a_changed_outcome_from_one_reached_a_step_later() -> None:
+    agreement = load_script("montezuma_detector_agreement.py", "montezuma_agreement")
+    ram = [(11, "(move a b)", "achieved"), (40, "(move b c)", "achieved")]
+    assert agreement.same_frames(ram, list(ram)) == {
+        "attempts": [2, 2],
+        "first_difference": None,
+        "steps_later": [],
+    }
+    later = [(12, "(move a b)", "achieved"), (40, "(move b c)", "achieved")]
+    assert agreement.same_frames(ram, later)["first_difference"] is None
+    assert agreement.same_frames(ram, later)["steps_later"] == [1]
+    changed = [(12, "(move a b)", "achieved"), (46, "(move b c)", "deviated")]
+    result = agreement.same_frames(ram, changed)
+    assert result["first_difference"] == [ram[1], changed[1]]
+    assert result["steps_later"] == [1]  # only the attempts before the difference count
+    # One more attempt on the screen is a difference too, after the shared ones.
+    assert agreement.same_frames(ram, [*ram, (50, "(move c d)", "failed")])["first_difference"] == [
+        None,
+        (50, "(move c d)", "failed"),
+    ]
+
+
+def test_a_recorded_game_replays_to_the_same_outcomes_in_a_fresh_env() -> None:
+    """The replay is only a comparison of detectors if the same actions from the same
+    seed give the same game: with one detector on both sides nothing may differ."""
+    import numpy as np
+
+    from sb3_prl.core.evaluation import evaluate_games
+    from sb3_prl.envs.keydoor import make_keydoor_prl_env
+
+    agreement = load_script("montezuma_detector_agreement.py", "montezuma_agreement")
+    rng = np.random.default_rng(0)
+    model = SimpleNamespace(predict=lambda obs, deterministic=True: (rng.integers(4), None))
+    record = agreement.Record(make_keydoor_prl_env(max_steps=60))
+    evaluate_games(model, record, n_games=1, seed=3)
+    assert record.events, "a random game of 60 steps ends some attempts"
+    replayed = agreement.replay(make_keydoor_prl_env(max_steps=60), 3, record.actions)
+    assert replayed == record.events
+    with pytest.raises(RuntimeError, match="ended at step"):  # a game too long to replay
+        agreement.replay(make_keydoor_prl_env(max_steps=60), 3, [*record.actions, 0, 0], 0)
+    # Two actions short, the game goes on with no-ops to its end: the same game until then.
+    cut = len(record.actions) - 2
+    shortened = agreement.replay(make_keydoor_prl_env(max_steps=60), 3, record.actions[:cut])
+    assert [event for event in shortened if event[0] <= cut] == [
+        event for event in record.events if event[0] <= cut
+    ]

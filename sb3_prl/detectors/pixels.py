@@ -94,6 +94,13 @@ class PixelDetector:
         both): a landing or a stop ends a motion that the last step cannot show.
     :param max_lead_step: a change larger than this on either axis (RAM units: a
         respawn, an object that reappears elsewhere) is not extrapolated.
+    :param rise_through: region atom -> the most (RAM units) a position may rise
+        since the previous frame, through that whole region and into none, and still be
+        seen in it for this frame. A climb off a ladder's top snaps the player onto the
+        floor in one emulator frame; if the next step leaves the floor again (a jump, a
+        step off), the screen, a frame late, never shows the player standing there
+        while the RAM does for one step, and the arrival would be lost. Name only the
+        regions where the RAM does see such an arrival, or the two detectors part.
 
     >>> detector = PixelDetector(
     ...     {"player": ColourObject((200, 72, 72))},
@@ -118,9 +125,11 @@ class PixelDetector:
         sticky: bool = True,
         lead: float = 0.0,
         max_lead_step: float = 12.0,
+        rise_through: Mapping[str, float] | None = None,
     ) -> None:
         self.frame_shape = tuple(frame_shape)
         self.lead, self.max_lead_step = float(lead), float(max_lead_step)
+        self.rise_through = {atom: float(rise) for atom, rise in (rise_through or {}).items()}
         self._previous: dict[str, Position | None] = {}  # found last frame, before the lead
         self.positions: dict[str, Position | None] = {}
         """The positions the regions saw in the last :meth:`atoms` call (lead included)."""
@@ -209,6 +218,8 @@ class PixelDetector:
         """Place atoms (sticky) followed by the presence atoms that hold."""
         found = self.find(frame)
         positions = self._led(found) if self.lead else found
+        if self.rise_through:
+            positions = self._risen(positions)
         self._previous, self.positions = found, positions
         seen = {name: int(position is not None) for name, position in positions.items()}
         atoms = self.places.update(positions, seen)
@@ -237,6 +248,21 @@ class PixelDetector:
                         break
             led[name] = ahead
         return led
+
+    def _risen(self, positions: dict[str, Position | None]) -> dict[str, Position | None]:
+        """``positions``, each one that rose through a region (see ``rise_through``) put
+        at the point where its path crossed that region."""
+        risen = dict(positions)
+        for name, position in positions.items():
+            before = self._previous.get(name)  # found last frame (in snapshots, too)
+            if position is None or before is None or self.places.region_of(name, position):
+                continue
+            crossing = self.places.risen_through(name, before, position)
+            if crossing is not None:
+                atom = self.places.region_of(name, crossing)
+                if position[1] - before[1] <= self.rise_through.get(str(atom), -1.0):
+                    risen[name] = crossing
+        return risen
 
     def reset(self) -> None:
         """Forget the sticky places and the last positions, e.g. when a new episode starts."""

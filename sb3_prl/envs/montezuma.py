@@ -135,6 +135,16 @@ KEY_AND_DOOR_FLAGS: dict[str, Flag] = {
 PLAYER_PIXELS = PixelToRam(x_scale=1.0, x_offset=-2.5, y_scale=-1.0, y_offset=316.5)
 SKULL_PIXELS = PixelToRam(x_scale=1.0, x_offset=-35.5, y_scale=-1.0, y_offset=316.5)
 """The skull's x in ram[47]'s own frame (its sprite starts at pixel column ram[47] + 32)."""
+RISE_THROUGH: dict[str, float] = {
+    "(at right-ladder-top)": 16.0,
+    "(at left-ladder-top)": 16.0,
+}
+"""The floors a climb reaches even where the screen never shows the player on them, and
+the most it rises in that step: off the side ladders' tops the RAM reads the floor (y
+192) for one step before a jump or a step off (the screen: y 185.5, then 198, 12.5
+higher); a respawn moves the player 44 or more. Not the start platform: off the middle
+ladder the RAM itself goes from y 231 to 241 in one step and never reads the platform
+(counted over random play), so the screen must not either."""
 KEY_YELLOW = (232, 204, 99)  # the key, the doors, the rope and the key in the inventory
 PLAYER_RED = (200, 72, 72)  # the player's sprite and the hats of the lives in the HUD
 PIXEL_OBJECTS: dict[str, ColourObject] = {
@@ -202,6 +212,7 @@ def make_pixel_detector() -> PixelDetector:
         regions=place_regions({"death-sprite": frozenset({0})}),
         presence=PIXEL_PRESENCE,
         lead=0.25,  # frameskip 4: see PixelDetector
+        rise_through=RISE_THROUGH,
     )
 
 
