@@ -20,6 +20,13 @@ lever costs. So each DQN configuration's per-step bookkeeping, DQN's ``_on_step`
 target update and the ε schedule: the part Polyak updates change), is also timed alone,
 ``--calls`` times on a trained model, in microseconds per environment step.
 
+A gradient step is timed alone too (each one minibatch sample and one update, on the
+first trained model of each configuration), and the minibatch sample within it, in
+``--rounds`` rounds of ``--calls`` // 100 steps, interleaved over the configurations,
+the median kept: the levers that change the update (Double DQN's second forward pass,
+n-step returns' Dict sampling, the goals in the network's input) show there, apart from
+the environment's side.
+
 ``--profile N`` runs each configuration once more for N steps under cProfile and
 records where its time goes: the environment's step (emulator, detector, planner,
 wrappers), the replay buffer's add and sample, the gradient step, the target update,
@@ -82,6 +89,7 @@ class Args:
     out: str = str(RESULTS / "throughput.json")  # the JSON record
     calls: int = 20_000  # DQN._on_step calls timed per configuration (0: skip)
     profile: int = 0  # steps of one more run per configuration under cProfile (0: skip)
+    rounds: int = 10  # interleaved rounds of gradient steps timed alone (0: skip)
 
 
 HYPER: dict[str, Any] = {
@@ -163,6 +171,20 @@ def on_step_us(model: Any, calls: int) -> float | None:
     return (time.perf_counter() - start) / calls * 1e6
 
 
+def gradient_step_us(model: Any, calls: int) -> tuple[float | None, float | None]:
+    """Microseconds of one gradient step (sample and update), and of its sample alone."""
+    if not isinstance(model, DQN) or calls <= 0:
+        return None, None
+    start = time.perf_counter()
+    model.train(gradient_steps=calls, batch_size=model.batch_size)
+    step = (time.perf_counter() - start) / calls * 1e6
+    assert model.replay_buffer is not None
+    start = time.perf_counter()
+    for _ in range(calls):
+        model.replay_buffer.sample(model.batch_size, env=model._vec_normalize_env)
+    return step, (time.perf_counter() - start) / calls * 1e6
+
+
 PARTS: dict[str, tuple[tuple[str, str], ...]] = {
     # part: (path fragment, function name) of the functions whose cumulative time it is
     "env_step": (("vec_env/dummy_vec_env.py", "step_wait"), ("vec_env/base_vec_env.py", "step")),
@@ -206,6 +228,7 @@ def main(args: Args) -> None:
     configs = args.configs.split(",")
     timings: dict[str, list[float]] = {c: [] for c in configs}
     bookkeeping: dict[str, float | None] = {}
+    trained: dict[str, Any] = {}
     for _ in range(args.repeats):
         for config in configs:
             model = build(config)[0]()
@@ -214,7 +237,24 @@ def main(args: Args) -> None:
             timings[config].append(args.steps / (time.perf_counter() - start))
             if len(timings[config]) == 1:
                 bookkeeping[config] = on_step_us(model, args.calls)
-            model.env.close()
+                trained[config] = model  # its buffer serves the gradient steps below
+            else:
+                model.env.close()
+    steps_us: dict[str, list[tuple[float, float]]] = {c: [] for c in configs}
+    for _ in range(args.rounds):  # interleaved, as the whole runs: the machine drifts
+        for config, model in trained.items():
+            step, sample = gradient_step_us(model, args.calls // 100)
+            if step is not None and sample is not None:
+                steps_us[config].append((step, sample))
+    updates = {
+        config: (
+            statistics.median(s for s, _ in rows) if rows else None,
+            statistics.median(s for _, s in rows) if rows else None,
+        )
+        for config, rows in steps_us.items()
+    }
+    for model in trained.values():
+        model.env.close()
     profiles: dict[str, dict[str, float]] = {}
     for config in configs if args.profile > 0 else ():
         model = build(config)[0]()
@@ -222,7 +262,10 @@ def main(args: Args) -> None:
         model.env.close()
     base = statistics.median(timings[BASE]) if BASE in timings else None
     records = []
-    print(f"{'config':<32}{'steps/s':>9}{'ratio to ' + BASE:>18}{'_on_step us/step':>18}")
+    print(
+        f"{'config':<32}{'steps/s':>9}{'ratio to ' + BASE:>18}{'_on_step us/step':>18}"
+        f"{'gradient step us':>18}{'sample us':>11}"
+    )
     for config in configs:
         rate = statistics.median(timings[config])
         ratio = rate / base if base else None
@@ -237,13 +280,16 @@ def main(args: Args) -> None:
                 "on_step_share": _round(
                     None if bookkeeping.get(config) is None else bookkeeping[config] * rate / 1e6, 4
                 ),
+                "gradient_step_us": _round(updates.get(config, (None, None))[0]),
+                "sample_us": _round(updates.get(config, (None, None))[1]),
                 "profile_s": profiles.get(config),
             }
         )
         us = bookkeeping.get(config)
+        step_us, sample_us = updates.get(config, (None, None))
         print(
             f"{config:<32}{rate:>9.0f}{ratio if ratio else float('nan'):>18.2f}"
-            f"{us if us is not None else float('nan'):>18.1f}"
+            f"{_or_nan(us):>18.1f}{_or_nan(step_us):>18.0f}{_or_nan(sample_us):>11.0f}"
         )
     if profiles:
         print(f"\nseconds of {args.profile} steps under cProfile (parts nest)")
@@ -261,6 +307,10 @@ def main(args: Args) -> None:
     }
     Path(args.out).write_text(json.dumps(out, indent=2))
     print(f"wrote {args.out}")
+
+
+def _or_nan(value: float | None) -> float:
+    return float("nan") if value is None else value
 
 
 def _round(value: float | None, digits: int = 1) -> float | None:

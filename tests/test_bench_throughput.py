@@ -54,3 +54,14 @@ def test_prldqns_own_gradient_step_is_the_train_part() -> None:
     )
     parts = bench.profile_parts(model, 400)
     assert 0 < parts["buffer_sample"] < parts["train"] < parts["total"]
+
+
+def test_a_gradient_step_is_timed_apart_from_its_sample() -> None:
+    model = small_dqn()
+    model.learn(300)
+    before = model._n_updates
+    step_us, sample_us = bench.gradient_step_us(model, 20)
+    assert step_us is not None and sample_us is not None
+    assert 0 < sample_us < step_us  # the sample is one part of the step
+    assert model._n_updates == before + 20  # the steps were real updates
+    assert bench.gradient_step_us(model, 0) == (None, None)
