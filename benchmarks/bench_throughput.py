@@ -89,7 +89,7 @@ class Args:
     out: str = str(RESULTS / "throughput.json")  # the JSON record
     calls: int = 20_000  # DQN._on_step calls timed per configuration (0: skip)
     profile: int = 0  # steps of one more run per configuration under cProfile (0: skip)
-    rounds: int = 10  # interleaved rounds of gradient steps timed alone (0: skip)
+    rounds: int = 10  # interleaved rounds of --calls // 100 gradient steps timed alone (0: skip)
 
 
 HYPER: dict[str, Any] = {

@@ -192,14 +192,18 @@ def _note(events: list[Event], step: int, info: dict[str, Any]) -> None:
         events.append((step, str(info[keys.SUBGOAL]), outcome.value))
 
 
-def replay(env: gym.Env, seed: int, actions: list[int], overtime: int = 4) -> list[Event]:
-    """The ended attempts of ``actions`` replayed in ``env`` from a reset with ``seed``.
+def replay(
+    env: gym.Env, seed: int, actions: list[int], overtime: int = 4
+) -> tuple[list[Event], int | None]:
+    """The ended attempts of ``actions`` replayed in ``env`` from a reset with ``seed``,
+    and the step at which the game ended there (None: not within the overtime).
 
-    As :func:`~sb3_prl.core.evaluation.evaluate_games` plays a game: an episode that
-    ends before the game does is followed by a reset, which goes on with the same game.
-    A goal reached on the recorded game's last step may show on the screen a step later,
-    so a game still going when the actions run out goes on with up to ``overtime``
-    no-ops (action 0) until it ends.
+    As :func:`~sb3_prl.core.evaluation.evaluate_games` plays a game with the planner
+    choosing the subgoals (an h-DQN model's meta-controller is not replayed): an episode
+    that ends before the game does is followed by a reset, which goes on with the same
+    game. A goal reached on the recorded game's last step may show on the screen a step
+    later, so a game still going when the actions run out goes on with up to
+    ``overtime`` no-ops (action 0, ALE's NOOP) until it ends.
     """
     env.reset(seed=seed)
     events: list[Event] = []
@@ -207,20 +211,22 @@ def replay(env: gym.Env, seed: int, actions: list[int], overtime: int = 4) -> li
         _, _, terminated, truncated, info = env.step(action)
         _note(events, step, info)
         if keys.GAME_EPISODE in info:
-            if step < len(actions):
-                raise RuntimeError(f"seed {seed}: the replay's game ended at step {step}")
-            break
+            return events, step
         if terminated or truncated:
             env.reset()
-    return events
+    return events, None
 
 
-def same_frames(ram: list[Event], pixels: list[Event]) -> dict[str, Any]:
+def same_frames(
+    ram: list[Event], pixels: list[Event], ended: tuple[int, int | None]
+) -> dict[str, Any]:
     """How two outcome sequences of one game's frames compare.
 
     The outcomes (subgoal and how its attempt ended, in order) are compared first; where
     they agree, the steps at which the attempts ended may still differ by a frame or two
-    (a place reached a step later on the screen), reported as ``steps_later``.
+    (a place reached a step later on the screen), reported as ``steps_later``. ``ended``
+    is the step at which each game ended: a replay that ended sooner, or not at all,
+    differs too.
     """
     pairs = list(zip(ram, pixels, strict=False))
     first = next((i for i, (a, b) in enumerate(pairs) if a[1:] != b[1:]), None)
@@ -229,6 +235,8 @@ def same_frames(ram: list[Event], pixels: list[Event]) -> dict[str, Any]:
     agreed = pairs if first is None else pairs[:first]
     return {
         "attempts": [len(ram), len(pixels)],
+        "ended_at": list(ended),
+        "differs": first is not None or ended[1] is None or ended[1] < ended[0],
         "first_difference": None
         if first is None
         else [
@@ -248,6 +256,7 @@ def play_model(args: Args) -> dict:
     runs: dict[str, dict] = {}
     beside = None
     recorded: list[Record] = []
+    replays: dict[int, dict[str, Any]] = {}
     for detector in ("ram", "pixels"):
         model, env = load_published(args.model, detector=detector)
         prl = find_prl_wrapper(env)
@@ -261,10 +270,9 @@ def play_model(args: Args) -> dict:
             ]
         else:
             games = [evaluate_games(model, env, n_games=1, seed=seed) for seed in seeds]
-            replays = {
-                seed: same_frames(record.events, replay(env, seed, record.actions))
-                for seed, record in zip(seeds, recorded, strict=True)
-            }
+            for seed, record in zip(seeds, recorded, strict=True):
+                events, end = replay(env, seed, record.actions)
+                replays[seed] = same_frames(record.events, events, (len(record.actions), end))
         env.close()
         attempts: Counter[str] = Counter()
         successes: Counter[str] = Counter()
@@ -293,7 +301,7 @@ def play_model(args: Args) -> dict:
     return {
         "games": len(seeds),
         "same_frames_games_whose_outcomes_differ": [
-            seed for seed, replayed in replays.items() if replayed["first_difference"]
+            seed for seed, replayed in replays.items() if replayed["differs"]
         ],
         "same_frames": replays,
         "games_whose_outcomes_differ": diverged,
@@ -327,7 +335,10 @@ def main_model(args: Args) -> None:
         f"{len(changed)} of {result['games']} games have an outcome that differs"
     )
     for seed in changed:
-        print(f"  seed {seed}: first difference {result['same_frames'][seed]['first_difference']}")
+        game = result["same_frames"][seed]
+        print(
+            f"  seed {seed}: first difference {game['first_difference']}, ended {game['ended_at']}"
+        )
     later = [n for game in result["same_frames"].values() for n in game["steps_later"]]
     print(
         f"attempts that ended with the same outcome, but on another step: {len(later)} "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import doctest
+from collections.abc import Mapping
 
 import numpy as np
 import pytest
@@ -369,37 +370,55 @@ def test_lead_never_carries_a_position_out_of_every_region() -> None:
     assert detector.positions["player"] == (26.5, 96.5)  # x led, y kept on the floor
 
 
+def climber(rise_through: Mapping[str, float] | None = None, lead: float = 0.0) -> PixelDetector:
+    """A ladder (y 60..80) up to a floor (y 90..93), in the toy RAM frame."""
+    return PixelDetector(
+        {"player": ColourObject(RED, to_ram=TO_RAM)},
+        regions=[Region("(at ladder)", (0, 60, 40, 80)), Region("(at top)", (0, 90, 40, 93))],
+        rise_through=rise_through,
+        lead=lead,
+    )
+
+
 def test_a_floor_risen_through_between_two_frames_is_reached() -> None:
     """A climb off a ladder snaps the player onto a floor, and a jump at once leaves it:
     the screen, a frame late, shows it below the floor and then above it, never on it."""
-
-    def climber(**kwargs: dict[str, float]) -> PixelDetector:
-        return PixelDetector(
-            {"player": ColourObject(RED, to_ram=TO_RAM)},
-            regions=[Region("(at ladder)", (0, 60, 40, 80)), Region("(at top)", (0, 90, 40, 93))],
-            **kwargs,
-        )
-
-    detector = climber(rise_through={"(at top)": 16})
+    detector = climber({"(at top)": 16})
     assert detector.atoms(square(blank(), 20, 122, RED)) == ["(at ladder)"]  # y 76.5
     assert detector.atoms(square(blank(), 20, 113, RED)) == ["(at ladder)"]  # 85.5: sticky
     assert detector.atoms(square(blank(), 22, 101, RED)) == ["(at top)"]  # 97.5: rose past it
-    assert detector.positions["player"] == (22.5, 91.5)  # where its path crossed the floor
+    assert detector.positions["player"] == (23.5, 97.5)  # as found: the crossing is not kept
     assert detector.atoms(square(blank(), 22, 97, RED)) == ["(at top)"]  # sticky in the air
-    for unlisted in (climber(), climber(rise_through={"(at ladder)": 16})):
+    for unlisted in (climber(), climber({"(at ladder)": 16})):
         for row in (122, 113, 101):
             atoms = unlisted.atoms(square(blank(), 20, row, RED))
         assert atoms == ["(at ladder)"]  # only the regions named are reached so
     # Falling past it is not a landing, nor is a rise larger than the bound (a respawn).
-    falling = climber(rise_through={"(at top)": 16})
+    falling = climber({"(at top)": 16})
     falling.atoms(square(blank(), 20, 101, RED))
     assert falling.atoms(square(blank(), 20, 113, RED)) == []
-    far = climber(rise_through={"(at top)": 10})
+    far = climber({"(at top)": 10})
     far.atoms(square(blank(), 20, 113, RED))
     assert far.atoms(square(blank(), 20, 101, RED)) == []  # rose 12
-    beside = climber(rise_through={"(at top)": 16})  # a path that passes beside the floor's end
+    beside = climber({"(at top)": 16})  # a path that passes beside the floor's end
     beside.atoms(square(blank(), 40, 113, RED))
     assert beside.atoms(square(blank(), 52, 101, RED)) == []
+
+
+def test_a_rise_is_measured_between_positions_as_found_and_survives_a_snapshot() -> None:
+    """With a lead the position led past the floor is not what rose: the bound applies to
+    the screen's own positions, and the last one found travels in the snapshot."""
+    detector = climber({"(at top)": 12}, lead=0.25)
+    detector.atoms(square(blank(), 20, 122, RED))  # 76.5
+    detector.atoms(square(blank(), 20, 113, RED))  # 85.5 (led 87.75)
+    state = detector.get_state()
+    assert detector.atoms(square(blank(), 20, 101, RED)) == ["(at top)"]  # found: rose 12
+    assert detector.positions["player"] == (21.5, 100.5)  # led 97.5 + 12 / 4
+    detector.atoms(square(blank(), 20, 122, RED))  # elsewhere, then back to the snapshot
+    detector.set_state(state)
+    assert detector.atoms(square(blank(), 20, 101, RED)) == ["(at top)"]  # from 85.5 again
+    fresh = climber({"(at top)": 12}, lead=0.25)  # no history: nothing to rise from
+    assert fresh.atoms(square(blank(), 20, 101, RED)) == []
 
 
 def test_pixel_state_round_trips_with_the_lead_history() -> None:

@@ -172,23 +172,26 @@ def test_the_ablation_counts_what_exploration_costs_once_greedy_play_is_perfect(
 def test_same_frames_separates_a_changed_outcome_from_one_reached_a_step_later() -> None:
     agreement = load_script("montezuma_detector_agreement.py", "montezuma_agreement")
     ram = [(11, "(move a b)", "achieved"), (40, "(move b c)", "achieved")]
-    assert agreement.same_frames(ram, list(ram)) == {
+    assert agreement.same_frames(ram, list(ram), (40, 40)) == {
         "attempts": [2, 2],
+        "ended_at": [40, 40],
+        "differs": False,
         "first_difference": None,
         "steps_later": [],
     }
-    later = [(12, "(move a b)", "achieved"), (40, "(move b c)", "achieved")]
-    assert agreement.same_frames(ram, later)["first_difference"] is None
-    assert agreement.same_frames(ram, later)["steps_later"] == [1]
+    later = [(12, "(move a b)", "achieved"), (41, "(move b c)", "achieved")]
+    result = agreement.same_frames(ram, later, (40, 41))  # the goal shown a step late
+    assert not result["differs"] and result["steps_later"] == [1, 1]
     changed = [(12, "(move a b)", "achieved"), (46, "(move b c)", "deviated")]
-    result = agreement.same_frames(ram, changed)
-    assert result["first_difference"] == [ram[1], changed[1]]
+    result = agreement.same_frames(ram, changed, (40, 50))
+    assert result["differs"] and result["first_difference"] == [ram[1], changed[1]]
     assert result["steps_later"] == [1]  # only the attempts before the difference count
     # One more attempt on the screen is a difference too, after the shared ones.
-    assert agreement.same_frames(ram, [*ram, (50, "(move c d)", "failed")])["first_difference"] == [
-        None,
-        (50, "(move c d)", "failed"),
-    ]
+    more = agreement.same_frames(ram, [*ram, (50, "(move c d)", "failed")], (40, 50))
+    assert more["differs"] and more["first_difference"] == [None, (50, "(move c d)", "failed")]
+    # So is a replayed game that ended sooner, or never, whatever its attempts.
+    assert agreement.same_frames(ram, list(ram), (40, 39))["differs"]
+    assert agreement.same_frames(ram, list(ram), (40, None))["differs"]
 
 
 def test_a_recorded_game_replays_to_the_same_outcomes_in_a_fresh_env() -> None:
@@ -205,13 +208,33 @@ def test_a_recorded_game_replays_to_the_same_outcomes_in_a_fresh_env() -> None:
     record = agreement.Record(make_keydoor_prl_env(max_steps=60))
     evaluate_games(model, record, n_games=1, seed=3)
     assert record.events, "a random game of 60 steps ends some attempts"
-    replayed = agreement.replay(make_keydoor_prl_env(max_steps=60), 3, record.actions)
-    assert replayed == record.events
-    with pytest.raises(RuntimeError, match="ended at step"):  # a game too long to replay
-        agreement.replay(make_keydoor_prl_env(max_steps=60), 3, [*record.actions, 0, 0], 0)
-    # Two actions short, the game goes on with no-ops to its end: the same game until then.
-    cut = len(record.actions) - 2
-    shortened = agreement.replay(make_keydoor_prl_env(max_steps=60), 3, record.actions[:cut])
-    assert [event for event in shortened if event[0] <= cut] == [
-        event for event in record.events if event[0] <= cut
+    n = len(record.actions)
+    assert n == 60  # the step limit ended the game, so no-ops end it there too
+    assert agreement.replay(make_keydoor_prl_env(max_steps=60), 3, record.actions) == (
+        record.events,
+        n,
+    )
+    # Two actions short, the game goes on with no-ops to its end, as long as the overtime
+    # lasts: the same game until then, ended on the same step (no-ops or not: the step
+    # limit ends it).
+    cut = record.actions[: n - 2]
+    events, end = agreement.replay(make_keydoor_prl_env(max_steps=60), 3, cut, overtime=2)
+    assert end == n and [e for e in events if e[0] <= n - 2] == [
+        e for e in record.events if e[0] <= n - 2
     ]
+    assert agreement.replay(make_keydoor_prl_env(max_steps=60), 3, cut, overtime=1)[1] is None
+
+
+def test_a_montezuma_game_replays_with_the_same_detector_to_the_same_outcomes() -> None:
+    """Sticky actions draw from the emulator's generator: reseeded by the first reset and
+    carried through the PRL wrapper's resets within a game, the replay is the same game."""
+    from sb3_prl.core.evaluation import evaluate_games
+    from sb3_prl.run.publish import load_published
+
+    agreement = load_script("montezuma_detector_agreement.py", "montezuma_agreement")
+    model, env = load_published(ROOT / "models" / "montezuma-prl-dqn", detector="ram")
+    record = agreement.Record(env)
+    game = evaluate_games(model, record, n_games=1, seed=2)
+    assert game.success_rate == 1.0 and game.subgoal_attempts  # a whole game, many attempts
+    _, again = load_published(ROOT / "models" / "montezuma-prl-dqn", detector="ram")
+    assert agreement.replay(again, 2, record.actions) == (record.events, len(record.actions))

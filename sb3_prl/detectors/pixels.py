@@ -94,13 +94,14 @@ class PixelDetector:
         both): a landing or a stop ends a motion that the last step cannot show.
     :param max_lead_step: a change larger than this on either axis (RAM units: a
         respawn, an object that reappears elsewhere) is not extrapolated.
-    :param rise_through: region atom -> the most (RAM units) a position may rise
-        since the previous frame, through that whole region and into none, and still be
-        seen in it for this frame. A climb off a ladder's top snaps the player onto the
-        floor in one emulator frame; if the next step leaves the floor again (a jump, a
-        step off), the screen, a frame late, never shows the player standing there
-        while the RAM does for one step, and the arrival would be lost. Name only the
-        regions where the RAM does see such an arrival, or the two detectors part.
+    :param rise_through: region atom -> the most (RAM units, y increasing) an object may
+        rise between the positions found in two frames, through that whole region and
+        into none, and still be seen in it for this frame. A climb off a ladder's top
+        snaps the player onto the floor in one emulator frame; if the next step leaves
+        the floor again (a jump, a step off), the screen, a frame late, never shows the
+        player standing there while the RAM does for one step, and the arrival would be
+        lost. Name only the regions where the RAM does see such an arrival, or the two
+        detectors part.
 
     >>> detector = PixelDetector(
     ...     {"player": ColourObject((200, 72, 72))},
@@ -132,7 +133,8 @@ class PixelDetector:
         self.rise_through = {atom: float(rise) for atom, rise in (rise_through or {}).items()}
         self._previous: dict[str, Position | None] = {}  # found last frame, before the lead
         self.positions: dict[str, Position | None] = {}
-        """The positions the regions saw in the last :meth:`atoms` call (lead included)."""
+        """The positions of the last :meth:`atoms` call, lead included; where an object rose
+        through a region (``rise_through``) the regions saw it at the crossing instead."""
         height, width = self.frame_shape[:2]
         self._objects: list[
             tuple[str, slice, slice, int, int, np.ndarray, np.ndarray, ColourObject]
@@ -218,11 +220,10 @@ class PixelDetector:
         """Place atoms (sticky) followed by the presence atoms that hold."""
         found = self.find(frame)
         positions = self._led(found) if self.lead else found
-        if self.rise_through:
-            positions = self._risen(positions)
+        placed = self._risen(found, positions) if self.rise_through else positions
         self._previous, self.positions = found, positions
         seen = {name: int(position is not None) for name, position in positions.items()}
-        atoms = self.places.update(positions, seen)
+        atoms = self.places.update(placed, seen)
         for atom, obj, present in self._presence:
             if (positions[obj] is not None) is present:
                 atoms.append(atom)
@@ -249,20 +250,22 @@ class PixelDetector:
             led[name] = ahead
         return led
 
-    def _risen(self, positions: dict[str, Position | None]) -> dict[str, Position | None]:
-        """``positions``, each one that rose through a region (see ``rise_through``) put
-        at the point where its path crossed that region."""
-        risen = dict(positions)
+    def _risen(
+        self, found: dict[str, Position | None], positions: dict[str, Position | None]
+    ) -> dict[str, Position | None]:
+        """``positions``, with each object that rose through a region of ``rise_through``
+        since the last frame (as found, lead aside) put where its path crossed it."""
+        placed = dict(positions)
         for name, position in positions.items():
-            before = self._previous.get(name)  # found last frame (in snapshots, too)
-            if position is None or before is None or self.places.region_of(name, position):
+            now, before = found.get(name), self._previous.get(name)  # in snapshots too
+            if position is None or now is None or before is None:
                 continue
-            crossing = self.places.risen_through(name, before, position)
-            if crossing is not None:
-                atom = self.places.region_of(name, crossing)
-                if position[1] - before[1] <= self.rise_through.get(str(atom), -1.0):
-                    risen[name] = crossing
-        return risen
+            if self.places.region_of(name, position) is not None:
+                continue
+            crossed = self.places.risen_through(name, before, now, self.rise_through)
+            if crossed is not None and now[1] - before[1] <= self.rise_through[crossed[0]]:
+                placed[name] = crossed[1]
+        return placed
 
     def reset(self) -> None:
         """Forget the sticky places and the last positions, e.g. when a new episode starts."""

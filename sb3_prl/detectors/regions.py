@@ -128,17 +128,19 @@ class PlaceTracker:
                 return atom
         return None
 
-    def risen_through(self, obj: str, start: Position, end: Position) -> Position | None:
-        """Where the segment from ``start`` to ``end`` rose through a whole rectangle of
-        ``obj`` (from below its y0 to above its y1): the segment's point at the
-        rectangle's middle height, or None. Geometry only, requirements aside."""
+    def risen_through(
+        self, obj: str, start: Position, end: Position, atoms: Collection[str]
+    ) -> tuple[str, Position] | None:
+        """The first rectangle of ``obj`` among ``atoms`` that the segment from ``start`` to
+        ``end`` rose through whole (y increasing: from below its y0 to above its y1), and
+        the segment's point at its middle height; None if none. Geometry only."""
         (xa, ya), (xb, yb) = start, end
-        for x0, y0, x1, y1, _, _ in self._by_obj.get(obj, ()):
-            if ya < y0 and yb > y1:
-                y = (y0 + y1) / 2  # inside, whatever the rectangle's first y rows hold
+        for x0, y0, x1, y1, atom, _ in self._by_obj.get(obj, ()):
+            if atom in atoms and ya < y0 and yb > y1:
+                y = (y0 + y1) / 2
                 x = xa + (xb - xa) * (y - ya) / (yb - ya)
                 if x0 <= x <= x1:
-                    return x, y
+                    return atom, (x, y)
         return None
 
     def update(
