@@ -520,11 +520,10 @@ def test_an_unknown_keyword_is_refused_with_the_accepted_ones() -> None:
         gym.make("sb3_prl/MontezumaRevenge-PRL-v0", repeat_action_probabilty=0.0)
 
 
-def test_the_screen_shows_a_door_open_on_the_step_the_key_opens_it() -> None:
-    """In the headline model's greedy game the screen that shows the key gone from the
-    inventory still draws the door; the pixel atoms open it there, as the RAM does, so
-    the attempt at (open-door left-door) succeeds instead of failing on a lost key."""
-    game = json.loads((Path(__file__).parent / "data" / "montezuma_headline_game.json").read_text())
+def recorded_game(name: str) -> tuple[dict, gym.Env, MontezumaAtoms, MontezumaAtoms]:
+    """A greedy game from tests/data, its base env reset as it was played, and one atoms
+    reader per detector, each read once as the PRL wrapper does at a reset."""
+    game = json.loads((Path(__file__).parent / "data" / name).read_text())
     env = make_montezuma_base_env(
         "ram",
         frameskip=game["frameskip"],
@@ -533,6 +532,14 @@ def test_the_screen_shows_a_door_open_on_the_step_the_key_opens_it() -> None:
     env.reset(seed=game["seed"])
     ram_atoms, pixel_atoms = MontezumaAtoms("ram"), MontezumaAtoms("pixels")
     ram_atoms(env, None, {}), pixel_atoms(env, None, {})
+    return game, env, ram_atoms, pixel_atoms
+
+
+def test_the_screen_shows_a_door_open_on_the_step_the_key_opens_it() -> None:
+    """In the headline model's greedy game the screen that shows the key gone from the
+    inventory still draws the door; the pixel atoms open it there, as the RAM does, so
+    the attempt at (open-door left-door) succeeds instead of failing on a lost key."""
+    game, env, ram_atoms, pixel_atoms = recorded_game("montezuma_headline_game.json")
     reward = 0.0
     for action in game["actions"]:
         _, r, *_ = env.step(action)
@@ -548,14 +555,7 @@ def test_both_detectors_see_the_same_places_in_order_where_a_climb_ends_in_a_jum
     step: the RAM reads the floor at the ladder's top for one step, the screen (a frame
     late) shows the player below it and then above it. Rising through the floor counts
     as reaching it, so the pixel atoms visit the same places in the same order."""
-    game = json.loads((Path(__file__).parent / "data" / "montezuma_ladder_game.json").read_text())
-    env = make_montezuma_base_env(
-        "ram",
-        frameskip=game["frameskip"],
-        repeat_action_probability=game["repeat_action_probability"],
-    )
-    env.reset(seed=game["seed"])
-    ram_atoms, pixel_atoms = MontezumaAtoms("ram"), MontezumaAtoms("pixels")
+    game, env, ram_atoms, pixel_atoms = recorded_game("montezuma_ladder_game.json")
     routes: dict[str, list[str]] = {"ram": [], "pixels": []}
     for action in [*game["actions"], 0]:  # the screen shows the open door a step late
         env.step(action)
