@@ -21,13 +21,19 @@ class RunsCode:
         return (Path.touch, (self.path,))
 
 
+class Raw(bytes):
+    """A pickle written by hand (opcodes no ``pickle.dumps`` of a real object gives)."""
+
+
 def tamper(zip_path: Path, out: Path, entry: str, payload: object) -> None:
-    """Copy an SB3 zip to ``out`` with one pickled entry of ``data`` replaced."""
+    """Copy an SB3 zip to ``out`` with one pickled entry of ``data`` replaced
+    (``payload`` pickled, or a :class:`Raw` pickle as it is)."""
     with zipfile.ZipFile(zip_path) as source, zipfile.ZipFile(out, "w") as target:
         for item in source.infolist():
             data = source.read(item.filename)
             if item.filename == "data":
                 values = json.loads(data)
-                values[entry][":serialized:"] = base64.b64encode(pickle.dumps(payload)).decode()
+                raw = payload if isinstance(payload, Raw) else pickle.dumps(payload)
+                values[entry][":serialized:"] = base64.b64encode(raw).decode()
                 data = json.dumps(values).encode()
             target.writestr(item, data)

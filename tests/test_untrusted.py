@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 from numpy.testing._private.utils import runstring
-from tampering import MARKER, tamper
+from tampering import MARKER, Raw, tamper
 
 from sb3_prl.cli import main
 from sb3_prl.common.errors import ConfigError
@@ -65,27 +65,79 @@ def test_a_published_taxi_folder_loads_back_and_plays(folder: Path) -> None:
     assert env.action_space.contains(action)
 
 
-@pytest.mark.parametrize("module_part", ["payload", "c5.payload", "this"])
+@pytest.mark.parametrize(
+    ("module_part", "name"),
+    [
+        ("payload", "Taxi-v4"),
+        ("c5.payload", "Taxi-v4"),
+        ("this", "Taxi-v4"),
+        ("payload", "x y"),  # not an id gym could register, but gym.make imports first
+        ("1payload", "Taxi-v4"),  # not an identifier, but importlib finds 1payload.py
+    ],
+)
 def test_a_gym_id_with_a_module_part_imports_nothing(
     folder: Path,
     tmp_path: Path,
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
     module_part: str,
+    name: str,
 ) -> None:
     marker = tmp_path / MARKER
     package = tmp_path / "c5"
     package.mkdir()
     (package / "__init__.py").write_text("")
-    for where in (tmp_path / "payload.py", package / "payload.py"):
+    for where in (tmp_path / "payload.py", tmp_path / "1payload.py", package / "payload.py"):
         where.write_text(f"open({str(marker)!r}, 'w').close()\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.chdir(tmp_path)
-    _edit_config(folder, env_kwargs={"env_id": f"{module_part}:Taxi-v4"})
+    _edit_config(folder, env_kwargs={"env_id": f"{module_part}:{name}"})
     err = _refused_both_ways(folder, rf"imports module '{module_part}': refused", capsys)
-    assert f"env_kwargs.env_id='{module_part}:Taxi-v4'" in err
+    assert f"env_kwargs.env_id='{module_part}:{name}'" in err
     assert not marker.exists()
     assert module_part not in sys.modules
+
+
+def test_a_config_puts_not_the_current_folder_on_the_import_path(
+    folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # rl-zoo imports gym packages from the current folder too; a package the user names
+    # may live there, but a download run from its own folder must not make its files
+    # importable by listing a gym package.
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "path", [p for p in sys.path if p not in ("", str(tmp_path))])
+    _edit_config(folder, gym_packages=["sb3_prl"])
+    load_published(folder)
+    assert str(tmp_path) not in sys.path
+
+
+@pytest.mark.parametrize(
+    ("wrapper", "named"),
+    [
+        # an allowed module's attribute that is another module: its functions follow
+        ("sb3_prl.run.envs:gym.spaces.box.cast", "imports module 'gymnasium'"),
+        # a name an allowed module imported from elsewhere is that other module's
+        ("sb3_prl.run.safe_load:dataclass", "imports module 'dataclasses'"),
+        # an sb3_prl function, not a Wrapper class: it would be called with the env
+        ("sb3_prl.envs.keydoor:keydoor_atoms", "is a function, not a gymnasium Wrapper class"),
+    ],
+)
+def test_an_env_wrapper_is_a_wrapper_class_of_an_allowed_module(
+    folder: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], wrapper: str, named: str
+) -> None:
+    marker = tmp_path / MARKER
+    # Two chained "wrappers" that, unchecked, write the marker: typing.cast returns its
+    # second argument, and exec runs it.
+    _edit_config(
+        folder,
+        env_wrapper=[
+            {wrapper: {"val": f"open({str(marker)!r}, 'w').close()"}},
+            "sb3_prl.run.envs:inspect.builtins.exec",
+        ],
+    )
+    err = _refused_both_ways(folder, "refused", capsys)
+    assert named in err
+    assert not marker.exists()
 
 
 @pytest.mark.parametrize("target", ["file", "folder"])
@@ -130,6 +182,21 @@ def test_a_pickled_function_is_refused_even_from_an_allowed_library(
     (folder / "evil.zip").replace(folder / "model.zip")
     err = _refused_both_ways(folder, r"entry 'policy_class' refers to ", capsys)
     assert named in err
+
+
+def test_a_pickled_name_does_not_import_a_script_module(
+    folder: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # rl_zoo3 is a library an honest save may name, but rl_zoo3.benchmark is a script
+    # that runs when imported: a name in it is refused before any import.
+    assert "rl_zoo3.benchmark" not in sys.modules
+    monkeypatch.setattr(sys, "argv", ["benchmark", "--help"])  # if it ran: SystemExit
+    entry = b"crl_zoo3.benchmark\nX\n."  # GLOBAL rl_zoo3.benchmark X, then STOP
+    tamper(folder / "model.zip", folder / "evil.zip", "policy_class", Raw(entry))
+    (folder / "evil.zip").replace(folder / "model.zip")
+    err = _refused_both_ways(folder, r"entry 'policy_class' refers to ", capsys)
+    assert "rl_zoo3.benchmark.X" in err
+    assert "rl_zoo3.benchmark" not in sys.modules
 
 
 @pytest.mark.parametrize("how", ["symlink", "absolute link"])
@@ -198,3 +265,16 @@ def test_a_prldqn_zip_with_an_n_step_buffer_loads_safely_and_names_its_algo(
     assert main([*bare, "--games", "1"]) == 2  # saved by PRLDQN, loaded as a DQN
     assert "it was saved by prl_dqn: pass --algo prl_dqn" in capsys.readouterr().err
     assert main([*bare, "--games", "1", "--algo", "prl_dqn"]) == 0  # no --trust needed
+
+
+def test_policy_kwargs_name_torch_classes_only() -> None:
+    import torch
+
+    from sb3_prl.run.hyperparams import literal
+    from sb3_prl.run.safe_load import ImportPolicy
+
+    policy = ImportPolicy(source="config.yml")
+    read = literal("dict(activation_fn=nn.ReLU)", policy, "policy_kwargs")
+    assert read == {"activation_fn": torch.nn.ReLU}
+    with pytest.raises(ConfigError, match=r"config.yml: policy_kwargs=.*not a torch.nn class"):
+        literal("dict(activation_fn=nn.init)", policy, "policy_kwargs")  # a module of functions

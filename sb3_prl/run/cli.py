@@ -151,7 +151,9 @@ def _build_parser() -> argparse.ArgumentParser:
     _threads_arg(publish)
 
     zoo = commands.add_parser(
-        "zoo", help="rl-zoo with sb3-prl's algorithms (hdqn, prl_dqn) and samplers registered"
+        "zoo",
+        help="rl-zoo with sb3-prl's algorithms (hdqn, prl_dqn) and samplers registered; its "
+        "enjoy loads the rl-zoo way, unpickling the zip: only for models you trust",
     )
     zoo.add_argument("zoo_command", choices=["train", "enjoy"])
     zoo.add_argument("zoo_args", nargs=argparse.REMAINDER, help="rl-zoo's own arguments")

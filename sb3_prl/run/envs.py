@@ -38,8 +38,10 @@ from sb3_prl.run.safe_load import (
 
 def import_gym_packages(names: list[str], imports: ImportPolicy = TRUSTED) -> None:
     """Import the modules that register envs (rl-zoo's ``--gym-packages``), from the
-    current folder too, as ``python -m rl_zoo3.train`` would find them."""
-    if names and os.getcwd() not in sys.path and "" not in sys.path:
+    current folder too, as ``python -m rl_zoo3.train`` would find them: a package the
+    user named, not one a downloaded config names (the folder may hold its module)."""
+    named = names if imports.trust else [n for n in names if n in imports.modules]
+    if named and os.getcwd() not in sys.path and "" not in sys.path:
         sys.path.insert(0, os.getcwd())
     for name in names:
         imports.check(name, f"gym package {name!r}")
@@ -249,6 +251,13 @@ def apply_env_wrappers(
     over the PRL wrapper's own (a published model brings its files)."""
     for name, kwargs in wrapper_specs(spec):
         wrapper = policy.import_object(name, "env_wrapper")
+        if not policy.trust and not (
+            isinstance(wrapper, type) and issubclass(wrapper, gym.Wrapper)
+        ):
+            raise UntrustedModelError(
+                f"{policy.source}: env_wrapper {name!r} is a {type(wrapper).__name__}, not a "
+                "gymnasium Wrapper class: refused from a model you did not make"
+            )
         kwargs = _confined(kwargs, policy, f"env_wrapper {name} kwargs")
         policy.check_strings(kwargs, f"env_wrapper {name}")
         if (

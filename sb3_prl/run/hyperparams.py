@@ -51,7 +51,10 @@ def literal(text: str, policy: ImportPolicy, what: str) -> Any:
             if dotted.startswith(_NN_PREFIXES):
                 import torch.nn
 
-                return getattr(torch.nn, dotted.rpartition(".")[2])
+                found = getattr(torch.nn, dotted.rpartition(".")[2])
+                if not isinstance(found, type):  # nn.ReLU, nn.Tanh: classes, not modules
+                    raise ValueError(f"{dotted} is not a torch.nn class")
+                return found
             return policy.import_object(_SB3_NAMES.get(dotted, dotted), what)
         return ast.literal_eval(node)
 

@@ -25,9 +25,10 @@ from __future__ import annotations
 import base64
 import binascii
 import importlib
+import inspect
 import json
 import pickletools
-import re
+import sys
 import zipfile
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
@@ -59,6 +60,7 @@ _PICKLE_MODULES = (
     "torch.nn",
     "torch.optim",
 )
+_IMPORTABLE_MODULES = tuple(m for m in _PICKLE_MODULES if m != "rl_zoo3")
 _PICKLE_CLASSES = {
     ("collections", "OrderedDict"),
     ("collections", "deque"),
@@ -114,9 +116,11 @@ _PICKLE_GLOBALS = (
 )
 
 _TRUST_HINT = "pass --trust (or trust=True) only if you trust whoever made it"
-# "module:name" as importlib, the wrapper's resolve_callable and gym.make read it: a gym
-# id such as "pkg.mod:Taxi-v4" imports pkg.mod too, so the name may hold "-" and ".".
-_IMPORT_STRING = re.compile(r"^([A-Za-z_][\w.\-]*):([^\s:()]+)$")
+# "module:name" as importlib, the wrapper's resolve_callable and gym.make read it: they
+# import exactly what stands before the first ":" (gym.make splits "pkg.mod:Taxi-v4"
+# there, and importlib finds "a b.py" or " x.py" as readily as "ab.py"), so all of that
+# text is the module, spaces included; only PDDL text, which begins with "(", is not.
+_PDDL_START = "("
 
 
 @dataclass(frozen=True)
@@ -158,10 +162,23 @@ class ImportPolicy:
             found: Any = importlib.import_module(module)
             for part in name.split("."):
                 found = getattr(found, part)
+                # An allowed module's attributes reach others (its imports, builtins):
+                # each module walked through, and the module the object was defined
+                # in, must pass the gate too, or "sb3_prl.x:os.system" would.
+                if inspect.ismodule(found):
+                    self.check(found.__name__, f"{what} {dotted!r}")
         except (ImportError, AttributeError) as error:
             raise ConfigError(
                 f"{self.source}: {what} {dotted!r} cannot be imported: {error}"
             ) from error
+        home = getattr(found, "__module__", None)
+        if not self.trust and not isinstance(home, str):
+            raise UntrustedModelError(
+                f"{self.source}: {what} {dotted!r} is a {type(found).__name__} with no "
+                f"home module: refused from a model you did not make; {_TRUST_HINT}"
+            )
+        if isinstance(home, str):
+            self.check(home, f"{what} {dotted!r} (defined in {home})")
         return found
 
     def check_strings(self, value: Any, what: str) -> None:
@@ -181,11 +198,13 @@ TRUSTED = ImportPolicy(trust=True)
 def import_module_of(text: str) -> str | None:
     """The module a string would make importlib or ``gym.make`` import, if any.
 
-    >>> import_module_of("pkg.payload:Taxi-v4"), import_module_of("(at key room)")
-    ('pkg.payload', None)
+    >>> import_module_of("pkg.payload:Taxi-v4"), import_module_of("payload:x y")
+    ('pkg.payload', 'payload')
+    >>> import_module_of("(at key room)"), import_module_of("(:goal (at key))")
+    (None, None)
     """
-    match = _IMPORT_STRING.match(text.strip())
-    return match[1] if match else None
+    module, colon, _ = text.partition(":")
+    return module if colon and module and not text.lstrip().startswith(_PDDL_START) else None
 
 
 # Env kwargs that name files: a config from elsewhere may not make sb3-prl write there
@@ -275,9 +294,13 @@ def pickled_globals(data: bytes) -> set[tuple[str, str]]:
 def _allowed_global(module: str, name: str) -> bool:
     if (module, name) in _PICKLE_GLOBALS:
         return True
-    if not any(module == m or module.startswith(m + ".") for m in _PICKLE_MODULES):
+    if not _within(module, _PICKLE_MODULES):
         return False
-    # Importing a module of these installed libraries runs only the library's own code.
+    # A name is looked up only in a module that is loaded already or whose import runs
+    # nothing but definitions: rl_zoo3's modules include scripts (rl_zoo3.benchmark
+    # parses sys.argv and starts trainings when imported).
+    if module not in sys.modules and not _within(module, _IMPORTABLE_MODULES):
+        return False
     try:
         found: Any = importlib.import_module(module)
         for part in name.split("."):
@@ -287,6 +310,10 @@ def _allowed_global(module: str, name: str) -> bool:
     if not isinstance(found, type):
         return False
     return (module, name) in _PICKLE_CLASSES or issubclass(found, _safe_bases())
+
+
+def _within(module: str, packages: Iterable[str]) -> bool:
+    return any(module == m or module.startswith(m + ".") for m in packages)
 
 
 def _safe_bases() -> tuple[type, ...]:

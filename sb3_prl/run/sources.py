@@ -100,7 +100,8 @@ def _zoo_folder(folder: Path, model_zip: Path | None, imports: ImportPolicy) -> 
     if unsupported:
         raise ConfigError(
             f"{folder}: the run uses rl-zoo's {unsupported}, which sb3-prl evaluate cannot "
-            "rebuild on one env: use python -m rl_zoo3.enjoy"
+            "rebuild on one env: use sb3-prl zoo enjoy, which unpickles the zip (only for "
+            "a model you trust)"
         )
     config = TrainConfig(
         env_id=run.env_id,
