@@ -37,3 +37,15 @@ def tamper(zip_path: Path, out: Path, entry: str, payload: object) -> None:
                 values[entry][":serialized:"] = base64.b64encode(raw).decode()
                 data = json.dumps(values).encode()
             target.writestr(item, data)
+
+
+def edit_data(zip_path: Path, **changes: object) -> None:
+    """Set plain (JSON) entries of an SB3 zip's ``data`` in place, as a text editor could."""
+    out = zip_path.with_suffix(".edited")
+    with zipfile.ZipFile(zip_path) as source, zipfile.ZipFile(out, "w") as target:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            if item.filename == "data":
+                data = json.dumps({**json.loads(data), **changes}).encode()
+            target.writestr(item, data)
+    out.replace(zip_path)

@@ -107,6 +107,18 @@ def test_publish_uses_the_runs_own_evaluation_and_says_so(run_dir: Path, tmp_pat
     assert again.rewards == published["rewards"]
 
 
+def test_a_published_folder_publishes_again_with_its_own_evaluation(
+    run_dir: Path, tmp_path: Path
+) -> None:
+    first = build_model_repo(run_dir, "sb3-prl/keydoor-dqn", tmp_path / "one", video=False)
+    again = build_model_repo(first, "them/keydoor-dqn", tmp_path / "two", video=False)
+    before = json.loads((first / "results.json").read_text())
+    after = json.loads((again / "results.json").read_text())
+    assert after["rewards"] == before["rewards"] and after["n_games"] == 3
+    assert after["evaluation"] == before["evaluation"]  # how it was played, unchanged
+    assert after["evaluation_seed"] == before["evaluation_seed"] == 10_000
+
+
 def test_publish_a_bare_zip_with_its_env_evaluates_it_and_says_so(
     run_dir: Path, tmp_path: Path
 ) -> None:

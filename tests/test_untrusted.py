@@ -8,6 +8,7 @@ load is refused in one line, or goes on safely; either way no marker appears.
 from __future__ import annotations
 
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -15,10 +16,11 @@ from pathlib import Path
 import pytest
 import yaml
 from numpy.testing._private.utils import runstring
-from tampering import MARKER, Raw, tamper
+from tampering import MARKER, Raw, edit_data, tamper
 
 from sb3_prl.cli import main
 from sb3_prl.common.errors import ConfigError
+from sb3_prl.planning.domains import domains_root
 from sb3_prl.publish import build_model_repo, load_published
 from sb3_prl.training import TrainConfig, plot_learning_curve, train
 
@@ -73,6 +75,7 @@ def test_a_published_taxi_folder_loads_back_and_plays(folder: Path) -> None:
         ("this", "Taxi-v4"),
         ("payload", "x y"),  # not an id gym could register, but gym.make imports first
         ("1payload", "Taxi-v4"),  # not an identifier, but importlib finds 1payload.py
+        ("(payload", "Taxi-v4"),  # begins like PDDL, but importlib finds (payload.py
     ],
 )
 def test_a_gym_id_with_a_module_part_imports_nothing(
@@ -87,15 +90,42 @@ def test_a_gym_id_with_a_module_part_imports_nothing(
     package = tmp_path / "c5"
     package.mkdir()
     (package / "__init__.py").write_text("")
-    for where in (tmp_path / "payload.py", tmp_path / "1payload.py", package / "payload.py"):
+    for where in (tmp_path / f"{m}.py" for m in ("payload", "1payload", "(payload")):
+        where.write_text(f"open({str(marker)!r}, 'w').close()\n")
+    for where in (package / "payload.py",):
         where.write_text(f"open({str(marker)!r}, 'w').close()\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.chdir(tmp_path)
     _edit_config(folder, env_kwargs={"env_id": f"{module_part}:{name}"})
-    err = _refused_both_ways(folder, rf"imports module '{module_part}': refused", capsys)
+    err = _refused_both_ways(folder, rf"imports module '{re.escape(module_part)}': refused", capsys)
     assert f"env_kwargs.env_id='{module_part}:{name}'" in err
     assert not marker.exists()
     assert module_part not in sys.modules
+
+
+def test_a_callable_named_in_env_kwargs_is_defined_in_an_allowed_module(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # sb3_prl.run.envs imported SB3's ResultsWriter, which writes a file when called
+    _edit_config(folder, env_kwargs={"subgoal_fn": "sb3_prl.run.envs:ResultsWriter"})
+    err = _refused_both_ways(folder, r"imports module 'stable_baselines3.common.monitor'", capsys)
+    assert "env_kwargs.subgoal_fn='sb3_prl.run.envs:ResultsWriter' (defined in" in err
+
+
+def test_the_current_folder_is_searched_only_while_gym_packages_are_imported(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Run from inside a downloaded folder, a file there (minigrid.py) must not shadow an
+    # installed module imported later; a package you name is still found there.
+    from sb3_prl.run.envs import import_gym_packages
+
+    (tmp_path / "yourpkg.py").write_text("FOUND = True\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "path", [p for p in sys.path if p not in ("", str(tmp_path))])
+    monkeypatch.delitem(sys.modules, "yourpkg", raising=False)
+    import_gym_packages(["yourpkg"])
+    assert sys.modules["yourpkg"].FOUND
+    assert str(tmp_path) not in sys.path
 
 
 def test_a_config_puts_not_the_current_folder_on_the_import_path(
@@ -184,19 +214,65 @@ def test_a_pickled_function_is_refused_even_from_an_allowed_library(
     assert named in err
 
 
+@pytest.mark.parametrize("script", ["rl_zoo3.benchmark", "numpy.random._examples.cffi.extending"])
 def test_a_pickled_name_does_not_import_a_script_module(
-    folder: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    folder: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], script: str
 ) -> None:
-    # rl_zoo3 is a library an honest save may name, but rl_zoo3.benchmark is a script
-    # that runs when imported: a name in it is refused before any import.
-    assert "rl_zoo3.benchmark" not in sys.modules
+    # rl_zoo3 and numpy.random are libraries an honest save may name, but these modules
+    # are scripts that run when imported: a name in one is refused before any import.
+    assert script not in sys.modules
     monkeypatch.setattr(sys, "argv", ["benchmark", "--help"])  # if it ran: SystemExit
-    entry = b"crl_zoo3.benchmark\nX\n."  # GLOBAL rl_zoo3.benchmark X, then STOP
+    entry = f"c{script}\nX\n.".encode()  # GLOBAL <script> X, then STOP
     tamper(folder / "model.zip", folder / "evil.zip", "policy_class", Raw(entry))
     (folder / "evil.zip").replace(folder / "model.zip")
     err = _refused_both_ways(folder, r"entry 'policy_class' refers to ", capsys)
-    assert "rl_zoo3.benchmark.X" in err
-    assert "rl_zoo3.benchmark" not in sys.modules
+    assert f"{script}.X" in err
+    assert script not in sys.modules
+
+
+def test_a_zip_cannot_size_memory_beyond_its_weights(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    model, _ = load_published(folder)
+    assert model.buffer_size == 500  # the zip's own, as SB3's load gives it
+    edit_data(folder / "model.zip", buffer_size=10**13)
+    err = _refused_both_ways(folder, r"its buffer_size 10,000,000,000,000 would take", capsys)
+    assert "GB, more than this machine's" in err
+    edit_data(folder / "model.zip", buffer_size=500, policy_kwargs={"net_arch": [60_000] * 2})
+    err = _refused_both_ways(
+        folder, r"ask for a network of at least 3,600,000,000 parameters", capsys
+    )
+    assert "but its weights hold" in err
+
+
+@pytest.mark.parametrize("name", ["config.yml", "model.zip", "results.json"])
+def test_a_folder_with_a_link_is_refused_unread(
+    folder: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], name: str
+) -> None:
+    secret = tmp_path / "secret"
+    secret.write_text("token: hf_TOPSECRET: x\n")  # not YAML, nor a zip, nor JSON
+    (folder / name).unlink()
+    os.symlink(secret, folder / name)
+    err = _refused_both_ways(folder, rf"{name} is a link or lies outside the folder", capsys)
+    assert "TOPSECRET" not in err
+
+
+def test_a_bare_domain_name_is_a_bundled_domain_never_a_file_here(
+    folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, recwarn: pytest.WarningsRecorder
+) -> None:
+    here = tmp_path / "here"
+    here.mkdir()
+    (here / ".netrc").write_text("machine example.com password hunter2\n")
+    (here / "taxi").write_text("(define (domain stolen))\n")
+    monkeypatch.chdir(here)
+    (folder / "domain.pddl").unlink()
+    (folder / "problem.pddl").unlink()
+    _edit_config(folder, env_kwargs={"domain": ".netrc", "problem": "taxi"})
+    _, env = load_published(folder)
+    task = env.get_wrapper_attr("task")
+    assert Path(task.problem_file) == domains_root() / "taxi" / "problem.pddl"
+    assert Path(task.domain_file) == domains_root() / "taxi" / "domain.pddl"
+    assert any("['domain'] name files and are ignored" in str(w.message) for w in recwarn)
 
 
 @pytest.mark.parametrize("how", ["symlink", "absolute link"])

@@ -41,17 +41,21 @@ def domain_files(name: str, problem: str = "problem.pddl") -> tuple[Path, Path]:
 def resolve_pddl(domain: str | Path, problem: str | Path) -> tuple[Path, Path]:
     """Paths as given, or a bundled domain's files when given its bare name.
 
-    A bare name (no folder, no suffix, no such file) is a bundled domain: ``"keydoor"``
-    means its ``domain.pddl`` as the domain and its ``problem.pddl`` as the problem.
+    A bundled domain's name means that domain, even where the current folder holds a
+    file of that name: ``"keydoor"`` means its ``domain.pddl`` as the domain and its
+    ``problem.pddl`` as the problem. Any other bare name (no folder, no suffix) must be
+    an existing file.
 
-    :raises FileNotFoundError: for a bare name that is no bundled domain.
+    :raises FileNotFoundError: for a bare name that is neither.
     """
 
     def resolve(value: str | Path, kind: str) -> Path:
         path = Path(value)
+        folder = domains_root() / str(value)
+        if isinstance(value, str) and len(path.parts) == 1 and (folder / "domain.pddl").is_file():
+            return folder / f"{kind}.pddl"
         if path.exists() or path.suffix or len(path.parts) > 1:
             return path
-        folder = domains_root() / str(value)
         if not folder.is_dir():
             raise FileNotFoundError(
                 f"{kind} {value!r} is neither a file nor a bundled domain ({bundled_domains()})"

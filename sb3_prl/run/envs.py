@@ -38,17 +38,26 @@ from sb3_prl.run.safe_load import (
 
 def import_gym_packages(names: list[str], imports: ImportPolicy = TRUSTED) -> None:
     """Import the modules that register envs (rl-zoo's ``--gym-packages``), from the
-    current folder too, as ``python -m rl_zoo3.train`` would find them: a package the
-    user named, not one a downloaded config names (the folder may hold its module)."""
-    named = names if imports.trust else [n for n in names if n in imports.modules]
-    if named and os.getcwd() not in sys.path and "" not in sys.path:
-        sys.path.insert(0, os.getcwd())
-    for name in names:
-        imports.check(name, f"gym package {name!r}")
-        try:
-            importlib.import_module(name)
-        except ImportError as error:
-            raise ConfigError(f"gym package {name!r} cannot be imported: {error}") from error
+    current folder too, as ``python -m rl_zoo3.train`` would find them.
+
+    The current folder is searched last and only while these are imported: run from
+    inside a downloaded folder, its files must not shadow an installed module (a
+    ``minigrid.py``) that something imports later.
+    """
+    here = os.getcwd()
+    added = bool(names) and here not in sys.path and "" not in sys.path
+    if added:
+        sys.path.append(here)
+    try:
+        for name in names:
+            imports.check(name, f"gym package {name!r}")
+            try:
+                importlib.import_module(name)
+            except ImportError as error:
+                raise ConfigError(f"gym package {name!r} cannot be imported: {error}") from error
+    finally:
+        if added:
+            sys.path.remove(here)
 
 
 def _accepts_monitor_file(env_id: str) -> bool:

@@ -10,13 +10,16 @@ from __future__ import annotations
 import importlib
 import inspect
 import json
+import os
 import pickle
 import zipfile
 import zlib
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from stable_baselines3 import DQN
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.buffers import ReplayBuffer
@@ -28,6 +31,7 @@ from sb3_prl.run.config import TrainConfig, default_policy
 from sb3_prl.run.envs import make_env
 from sb3_prl.run.hyperparams import algo_kwargs
 from sb3_prl.run.safe_load import (
+    TRUST_HINT,
     TRUSTED,
     ImportPolicy,
     UntrustedModelError,
@@ -207,6 +211,79 @@ def _buffer_reference(raw: bytes | None) -> type | None:
     return found if isinstance(found, type) and issubclass(found, ReplayBuffer) else None
 
 
+# Plain (JSON) entries of a zip's data that SB3's load sets on the model before it
+# builds the network and the replay buffer, taken from the fresh model instead.
+_PLACING = ("n_envs", "device")
+
+
+def _allocations(path: Path, fresh: BaseAlgorithm) -> dict[str, Any]:
+    """The fresh model's device and env count, and a refusal where the zip's JSON asks
+    SB3's load to allocate more than the machine has: a few edited bytes (``buffer_size:
+    1e13``, ``net_arch: [60000, 60000]``) must not exhaust it before the weights are read.
+
+    A network must fit the zip's weights (float32, every network in a ``.pth`` file); a
+    replay buffer the machine's memory."""
+    with zipfile.ZipFile(path) as archive:
+        data = json.loads(archive.read("data"))
+        weights = sum(i.file_size for i in archive.infolist() if i.filename.endswith(".pth"))
+    theirs = data.get("policy_kwargs")
+    if isinstance(theirs, dict) and ":serialized:" not in theirs:  # else rebuilt already
+        least = _least_parameters(theirs)
+        if 4 * least > weights:
+            raise UntrustedModelError(
+                f"{path}: its policy_kwargs {theirs} ask for a network of at least "
+                f"{least:,} parameters, but its weights hold {weights:,} bytes: refused, "
+                f"nothing was built; {TRUST_HINT}"
+            )
+    memory = _physical_memory()
+    per_step = 2 * sum(  # an observation and the next one
+        int(np.prod(space.shape or ())) * np.dtype(space.dtype or np.float32).itemsize
+        for space in _leaf_spaces(fresh.observation_space)
+    )
+    for key in ("buffer_size", "meta_buffer_size"):
+        size = data.get(key)
+        if memory and isinstance(size, (int, float)) and size * per_step > memory:
+            raise UntrustedModelError(
+                f"{path}: its {key} {size:,} would take {size * per_step / 1e9:,.1f} GB, more "
+                f"than this machine's {memory / 1e9:,.1f} GB: refused; {TRUST_HINT}"
+            )
+    return {key: getattr(fresh, key) for key in _PLACING if hasattr(fresh, key)}
+
+
+def _physical_memory() -> int:
+    """Bytes of memory the machine has (0 where the OS does not say)."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):
+        return 0
+
+
+def _leaf_spaces(space: gym.Space) -> list[gym.Space]:
+    if isinstance(space, gym.spaces.Dict):
+        return [leaf for sub in space.spaces.values() for leaf in _leaf_spaces(sub)]
+    return [space]
+
+
+def _least_parameters(value: Any) -> int:
+    """A lower bound of the parameters ``policy_kwargs`` ask for: layer widths
+    ``[a, b, c]`` need ``a*b + b*c`` weights, and any width ``w`` at least ``w`` biases.
+
+    >>> _least_parameters({"net_arch": [256, 256], "normalize_images": True})
+    65536
+    """
+    if isinstance(value, bool):
+        return 0
+    if isinstance(value, int):
+        return max(value, 0)
+    if isinstance(value, dict):
+        return sum(_least_parameters(item) for item in value.values())
+    if isinstance(value, list):
+        widths = [v if isinstance(v, int) and not isinstance(v, bool) else 0 for v in value]
+        pairs = sum(a * b for a, b in pairwise(widths))
+        return max(pairs, sum(_least_parameters(item) for item in value))
+    return 0
+
+
 def load_model(
     path: str | Path,
     algo: str = "dqn",
@@ -250,6 +327,7 @@ def load_model(
             buffer = _buffer_reference(entries.get("replay_buffer_class"))
             fresh = _fresh_model(path, config, env, imports, policy_ref, buffer)
             custom = rebuilt_objects(path, entries, fresh, _rebuilt_from(config, entries))
+            custom.update(_allocations(path, fresh))
     try:
         return cls.load(path, env=env, custom_objects=custom)
     except _LOAD_ERRORS as error:

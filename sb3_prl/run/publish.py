@@ -25,7 +25,7 @@ import json
 import shutil
 import tempfile
 from contextlib import ExitStack
-from dataclasses import asdict
+from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any
 
@@ -119,14 +119,16 @@ def build_model_repo(
             progress.update(1)
 
             results_of_run = source.results or {}
-            own = results_of_run.get("evaluation")
+            own = _own_evaluation(results_of_run, source.folder or source.model_zip.parent)
             if n_games is None and own is not None:
-                evaluation = GameEvaluation(**own)
+                evaluation = own
                 seed = int(results_of_run.get("evaluation_seed", 10_000 + config.seed))
                 how = (
                     f"the run's own, at the end of training: {evaluation.n_games} greedy games, "
                     f"seeds {seed} to {seed + evaluation.n_games - 1}"
                 )
+                if isinstance(results_of_run.get("evaluation"), str):  # a published folder's
+                    how = str(results_of_run["evaluation"])
             else:
                 seed = 0
                 games = DEFAULT_EVAL_GAMES if n_games is None else n_games
@@ -230,6 +232,22 @@ def push_model_repo(folder: str | Path, repo_id: str, token: str | None = None) 
         folder_path=str(folder), repo_id=repo_id, commit_message="Upload sb3-prl model"
     )
     return str(info)
+
+
+def _own_evaluation(results: dict[str, Any], folder: Path) -> GameEvaluation | None:
+    """The evaluation a results.json holds: a train run's under ``evaluation``, a
+    published folder's at its top level (its ``evaluation`` says how it was played)."""
+    own = results.get("evaluation")
+    values = own if isinstance(own, dict) else results
+    if "n_games" not in values:
+        return None
+    names = {f.name for f in fields(GameEvaluation)}
+    try:
+        return GameEvaluation(**{k: v for k, v in values.items() if k in names})
+    except TypeError as error:
+        raise ConfigError(
+            f"{folder / 'results.json'}: not an evaluation of sb3-prl: {error}"
+        ) from error
 
 
 def load_published(

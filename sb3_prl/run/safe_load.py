@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from sb3_prl.common.errors import ConfigError
+from sb3_prl.planning.domains import bundled_domains
 
 
 class UntrustedModelError(ConfigError):
@@ -60,7 +61,10 @@ _PICKLE_MODULES = (
     "torch.nn",
     "torch.optim",
 )
-_IMPORTABLE_MODULES = tuple(m for m in _PICKLE_MODULES if m != "rl_zoo3")
+# Those whose every module is definitions only, so that importing one to look a name up
+# runs nothing else; the others' names are looked up only in modules loaded already
+# (rl_zoo3.benchmark and numpy.random._examples are scripts).
+_IMPORTABLE_MODULES = ("stable_baselines3", "sb3_prl", "sb3_contrib", "gymnasium.spaces")
 _PICKLE_CLASSES = {
     ("collections", "OrderedDict"),
     ("collections", "deque"),
@@ -115,12 +119,11 @@ _PICKLE_GLOBALS = (
     | _NUMPY_REBUILDERS
 )
 
-_TRUST_HINT = "pass --trust (or trust=True) only if you trust whoever made it"
+TRUST_HINT = "pass --trust (or trust=True) only if you trust whoever made it"
 # "module:name" as importlib, the wrapper's resolve_callable and gym.make read it: they
 # import exactly what stands before the first ":" (gym.make splits "pkg.mod:Taxi-v4"
-# there, and importlib finds "a b.py" or " x.py" as readily as "ab.py"), so all of that
-# text is the module, spaces included; only PDDL text, which begins with "(", is not.
-_PDDL_START = "("
+# there, and importlib finds "a b.py", "(x.py" or " x.py" as readily as "ab.py"), so all
+# of that text is the module, whatever it holds.
 
 
 @dataclass(frozen=True)
@@ -149,7 +152,7 @@ class ImportPolicy:
             raise UntrustedModelError(
                 f"{where}{what} imports module {module!r}: refused, because importing a "
                 f"module runs its code and only sb3_prl{named} and modules you name with "
-                f"--gym-packages are imported from a model you did not make; {_TRUST_HINT}"
+                f"--gym-packages are imported from a model you did not make; {TRUST_HINT}"
             )
 
     def import_object(self, dotted: str, what: str) -> Any:
@@ -175,7 +178,7 @@ class ImportPolicy:
         if not self.trust and not isinstance(home, str):
             raise UntrustedModelError(
                 f"{self.source}: {what} {dotted!r} is a {type(found).__name__} with no "
-                f"home module: refused from a model you did not make; {_TRUST_HINT}"
+                f"home module: refused from a model you did not make; {TRUST_HINT}"
             )
         if isinstance(home, str):
             self.check(home, f"{what} {dotted!r} (defined in {home})")
@@ -187,8 +190,29 @@ class ImportPolicy:
         id handed to ``gym.make``, ...)."""
         for path, text in _strings(value, what):
             module = import_module_of(text)
-            if module is not None:
-                self.check(module, f"{path}={text!r}")
+            if module is None:
+                continue
+            self.check(module, f"{path}={text!r}")
+            if not self.trust:
+                self._check_attribute(module, text.partition(":")[2], f"{path}={text!r}")
+
+    def _check_attribute(self, module: str, name: str, what: str) -> None:
+        """The object ``getattr(module, name)`` (what ``resolve_callable`` takes) must come
+        from an allowed module too: an allowed module's attributes include what it
+        imported from elsewhere. A name it lacks is left alone (a gym id's env name)."""
+        try:
+            found = getattr(importlib.import_module(module), name, None)
+        except ImportError:
+            return  # the import's own error comes where it is used
+        if found is None:
+            return
+        home = found.__name__ if inspect.ismodule(found) else getattr(found, "__module__", None)
+        if not isinstance(home, str):
+            raise UntrustedModelError(
+                f"{self.source}: {what} names a {type(found).__name__} with no home module: "
+                f"refused from a model you did not make; {TRUST_HINT}"
+            )
+        self.check(home, f"{what} (defined in {home})")
 
 
 TRUSTED = ImportPolicy(trust=True)
@@ -200,11 +224,11 @@ def import_module_of(text: str) -> str | None:
 
     >>> import_module_of("pkg.payload:Taxi-v4"), import_module_of("payload:x y")
     ('pkg.payload', 'payload')
-    >>> import_module_of("(at key room)"), import_module_of("(:goal (at key))")
-    (None, None)
+    >>> import_module_of("(at key room)"), import_module_of("(payload:Taxi-v4")
+    (None, '(payload')
     """
     module, colon, _ = text.partition(":")
-    return module if colon and module and not text.lstrip().startswith(_PDDL_START) else None
+    return module if colon and module else None
 
 
 # Env kwargs that name files: a config from elsewhere may not make sb3-prl write there
@@ -235,10 +259,18 @@ def confine_env_kwargs(kwargs: Mapping[str, Any], source: str) -> tuple[dict[str
         if (key in _PATH_KWARGS or key.endswith(("_file", "_path", "_dir"))) and _is_path(value):
             dropped.append(key)
             continue
+        if key in ("domain", "problem") and isinstance(value, str):
+            # A bare name other than a bundled domain's is a file in the current
+            # folder (".netrc" has no suffix): dropped like any other path.
+            if value in bundled_domains():
+                kept[key] = value
+            else:
+                dropped.append(key)
+            continue
         if key == "planner_kwargs" and isinstance(value, Mapping) and "command" in value:
             raise UntrustedModelError(
                 f"{source}: env_kwargs.planner_kwargs.command={value['command']!r} would run "
-                f"that program: refused from a model you did not make; {_TRUST_HINT}"
+                f"that program: refused from a model you did not make; {TRUST_HINT}"
             )
         kept[key] = (
             dict(confine_env_kwargs(value, source)[0])
@@ -246,6 +278,29 @@ def confine_env_kwargs(kwargs: Mapping[str, Any], source: str) -> tuple[dict[str
             else value
         )
     return kept, dropped
+
+
+def refuse_links(folder: Path, depth: int = 2) -> None:
+    """Refuse a folder from elsewhere that holds a link, or a file that resolves outside
+    it, within ``depth`` levels: its config.yml, model zip or results.json could point
+    at a file of yours, to be echoed in an error or copied into a published repo.
+
+    :raises UntrustedModelError: naming the first such entry, which is not read.
+    """
+    inside = folder.resolve()
+    level = [folder]
+    for _ in range(depth):
+        below = []
+        for parent in level:
+            for path in sorted(parent.iterdir()):
+                if path.is_symlink() or not path.resolve().is_relative_to(inside):
+                    raise UntrustedModelError(
+                        f"{folder}: {path.relative_to(folder)} is a link or lies outside the "
+                        f"folder: refused, unread; {TRUST_HINT}"
+                    )
+                if path.is_dir():
+                    below.append(path)
+        level = below
 
 
 def _strings(value: Any, path: str) -> Iterator[tuple[str, str]]:
@@ -297,8 +352,7 @@ def _allowed_global(module: str, name: str) -> bool:
     if not _within(module, _PICKLE_MODULES):
         return False
     # A name is looked up only in a module that is loaded already or whose import runs
-    # nothing but definitions: rl_zoo3's modules include scripts (rl_zoo3.benchmark
-    # parses sys.argv and starts trainings when imported).
+    # nothing but definitions (rl_zoo3.benchmark parses sys.argv and starts trainings).
     if module not in sys.modules and not _within(module, _IMPORTABLE_MODULES):
         return False
     try:
@@ -378,14 +432,14 @@ def inspect_entries(path: Path, entries: Mapping[str, bytes]) -> None:
         except ValueError as error:  # also pickletools' own errors on garbage
             raise UntrustedModelError(
                 f"{path}: entry {key!r} is a pickle that cannot be read without running it "
-                f"({error}): refused, nothing was unpickled; {_TRUST_HINT}"
+                f"({error}): refused, nothing was unpickled; {TRUST_HINT}"
             ) from error
         bad = sorted(f"{m}.{n}" for m, n in refs if not _allowed_global(m, n))
         if bad:
             raise UntrustedModelError(
                 f"{path}: entry {key!r} refers to {', '.join(bad)}, which a plain SB3 save "
                 f"never does and which would run when unpickled: refused, nothing was "
-                f"unpickled; {_TRUST_HINT}"
+                f"unpickled; {TRUST_HINT}"
             )
 
 
@@ -409,6 +463,6 @@ def rebuilt_objects(
             raise UntrustedModelError(
                 f"{path}: entry {key!r} is pickled and cannot be rebuilt from {rebuilt_from} "
                 f"(a {type(fresh).__name__} has no such attribute): refused, nothing was "
-                f"unpickled; {_TRUST_HINT}"
+                f"unpickled; {TRUST_HINT}"
             )
     return custom

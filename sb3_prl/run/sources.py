@@ -27,7 +27,7 @@ from sb3_prl.common.errors import ConfigError
 from sb3_prl.run.config import DEFAULT_STEPS, TrainConfig, apply_zoo_defaults, load_config
 from sb3_prl.run.envs import make_env
 from sb3_prl.run.models import load_model
-from sb3_prl.run.safe_load import ImportPolicy
+from sb3_prl.run.safe_load import ImportPolicy, refuse_links
 from sb3_prl.run.zoo_files import VEC_ONLY_KEYS, is_zoo_run, read_zoo_run, split_entry
 
 
@@ -147,6 +147,8 @@ def open_model_source(
         and (folder.parent / "config.yml").is_file()
     ):
         folder = folder.parent  # a checkpoint of an sb3-prl train run
+    if not trust and (path.is_dir() or (folder / "config.yml").is_file() or is_zoo_run(folder)):
+        refuse_links(folder)  # a zip you name is yours to name; the rest is read unasked
     if (folder / "config.yml").is_file():
         source = _train_folder(folder, model_zip, imports)
     elif folder.is_dir() and is_zoo_run(folder):
