@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import cv2
+import numpy as np
 import pytest
 import yaml
 
@@ -192,6 +193,29 @@ def test_video_records_only_the_first_games_in_a_browser_codec(
         assert fourcc.lower() in ("avc1", "h264", "vp90", "vp09"), fourcc
     # the untrained agent plays 100-step games: one game is 100 frames, two are 200
     assert counts == {1: 100, 2: 200}
+
+
+def test_a_video_is_written_as_it_is_played_and_never_half(tmp_path: Path) -> None:
+    from sb3_prl.run.video import VideoRecorder
+
+    frame = np.zeros((32, 48, 3), np.uint8)
+    recorder = VideoRecorder(tmp_path / "game.mp4", fps=10)
+    for _ in range(5):
+        recorder.append(frame)
+    partial = [p for p in tmp_path.iterdir() if p.name != "game.mp4"]
+    assert len(partial) == 1 and partial[0].stat().st_size > 0  # written, not kept in memory
+    assert not (tmp_path / "game.mp4").exists()
+    assert recorder.close() in ("H.264", "VP9")
+    assert [p.name for p in tmp_path.iterdir()] == ["game.mp4"]
+    assert cv2.VideoCapture(str(tmp_path / "game.mp4")).get(cv2.CAP_PROP_FRAME_COUNT) == 5
+
+    other = VideoRecorder(tmp_path / "other.mp4")
+    other.append(frame)
+    with pytest.raises(ValueError, match=r"frame of shape \(10, 10, 3\) in a 32x48 video"):
+        other.append(np.zeros((10, 10, 3), np.uint8))
+    assert [p.name for p in tmp_path.iterdir()] == ["game.mp4"]  # nothing half-written
+    with pytest.raises(ValueError, match="no frames to write"):
+        VideoRecorder(tmp_path / "none.mp4").close()
 
 
 # ---------------------------------------------------------------------------- train

@@ -11,6 +11,7 @@ import os
 import re
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -238,11 +239,55 @@ def test_a_zip_cannot_size_memory_beyond_its_weights(
     edit_data(folder / "model.zip", buffer_size=10**13)
     err = _refused_both_ways(folder, r"its buffer_size 10,000,000,000,000 would take", capsys)
     assert "GB, more than this machine's" in err
-    edit_data(folder / "model.zip", buffer_size=500, policy_kwargs={"net_arch": [60_000] * 2})
-    err = _refused_both_ways(
-        folder, r"ask for a network of at least 3,600,000,000 parameters", capsys
-    )
-    assert "but its weights hold" in err
+    # 9M parameters (36 MB) against the Taxi net's 166 kB of weights: small enough to
+    # build quickly were the check gone, so that the test fails rather than the machine.
+    for key, value in (
+        ("policy_kwargs", {"net_arch": [3000, 3000]}),
+        ("meta_net_arch", [3000] * 2),
+    ):
+        edit_data(folder / "model.zip", buffer_size=500, **{key: value})
+        err = _refused_both_ways(
+            folder, rf"its {key} .* ask for a network of at least 9,000,000 parameters", capsys
+        )
+        assert "but its weights hold" in err
+        edit_data(folder / "model.zip", **{key: None})
+
+
+def test_the_folders_config_cannot_size_the_network_either(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    config = yaml.safe_load((folder / "config.yml").read_text())
+    hyperparams = {**config["hyperparams"], "policy_kwargs": "dict(net_arch=[3000, 3000])"}
+    _edit_config(folder, hyperparams=hyperparams)
+    _refused_both_ways(folder, r"its config's policy_kwargs .* at least 9,000,000", capsys)
+
+
+def test_weights_the_zip_only_claims_do_not_count(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # 50 MB of zeros compress to 50 kB: declared, they would let a 36 MB network through.
+    with zipfile.ZipFile(folder / "model.zip", "a", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("padding.pth", bytes(50_000_000))
+    edit_data(folder / "model.zip", policy_kwargs={"net_arch": [3000, 3000]})
+    _refused_both_ways(folder, r"at least 9,000,000 parameters, but its weights hold", capsys)
+
+
+def test_an_oversized_data_entry_is_refused_unread(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    edit_data(folder / "model.zip", padding=" " * 17_000_000)  # deflated: a few kB
+    _refused_both_ways(folder, r"its 'data' entry is 17,\d{3},\d{3} bytes, over the", capsys)
+
+
+def test_loading_from_inside_the_folder_takes_it_off_the_import_path(
+    folder: Path, monkeypatch: pytest.MonkeyPatch, recwarn: pytest.WarningsRecorder
+) -> None:
+    # python -c / -m, a REPL or Jupyter import from the current folder first
+    monkeypatch.chdir(folder)
+    monkeypatch.setattr(sys, "path", ["", *sys.path])
+    load_published(".")
+    assert "" not in sys.path and str(folder) not in sys.path
+    assert any("taken off the import path" in str(w.message) for w in recwarn)
 
 
 @pytest.mark.parametrize("name", ["config.yml", "model.zip", "results.json"])

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -40,6 +40,12 @@ def subgoal_group(name: str, group: str = "action") -> str:
     if group == "schema":
         return name.strip("()").split()[0] if name.strip("()") else name
     return name
+
+
+class FrameSink(Protocol):
+    """Where rendered frames go: a list, or a video writer that keeps none of them."""
+
+    def append(self, frame: np.ndarray, /) -> None: ...
 
 
 @dataclass
@@ -84,7 +90,7 @@ def evaluate_games(
     seed: int | None = 0,
     group: str = "action",
     progress: bool = False,
-    frames: list[np.ndarray] | None = None,
+    frames: FrameSink | None = None,
     frame_games: int | None = None,
     meta: SubgoalChooser | None = None,
     epsilon: float = 0.0,
@@ -102,7 +108,8 @@ def evaluate_games(
     :param deterministic: greedy actions (and greedy subgoal choices).
     :param group: the key of subgoal statistics, see :func:`subgoal_group`.
     :param progress: show a progress bar.
-    :param frames: if given, ``env.render()`` frames are appended to it (for videos).
+    :param frames: if given, ``env.render()`` frames are appended to it (for videos: a
+        list, or a writer that keeps none, such as ``sb3_prl.run.video.VideoRecorder``).
     :param frame_games: render only the first ``frame_games`` games (None: all): a
         video of one game need not slow the other games down.
     :param meta: the meta-controller that chooses every subgoal after each reset of a

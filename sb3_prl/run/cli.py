@@ -265,25 +265,32 @@ def _source(args: argparse.Namespace, path: str) -> Any:
 
 def _evaluate(args: argparse.Namespace) -> int:
     from sb3_prl.core.evaluation import evaluate_games
-    from sb3_prl.run.video import write_video
+    from sb3_prl.run.video import VideoRecorder
 
     _set_threads(args.threads)
     source = _source(args, args.model)
     config = source.config
     env = source.make_env(**({"render_mode": "rgb_array"} if args.video else {}))
     model = source.load(env, trust=args.trust)
-    frames: list[Any] | None = [] if args.video else None
-    result = evaluate_games(
-        model,
-        env,
-        args.games,
-        deterministic=not args.stochastic,
-        seed=args.seed,
-        group=config.subgoal_group,
-        progress=True,
-        frames=frames,
-        frame_games=args.video_games,
-    )
+    fps = env.metadata.get("render_fps", 10)
+    frames = VideoRecorder(args.video, fps=fps) if args.video else None
+    try:
+        result = evaluate_games(
+            model,
+            env,
+            args.games,
+            deterministic=not args.stochastic,
+            seed=args.seed,
+            group=config.subgoal_group,
+            progress=True,
+            frames=frames,
+            frame_games=args.video_games,
+        )
+        codec = frames.close() if frames is not None else None
+    except BaseException:
+        if frames is not None:
+            frames.discard()  # no half-written video
+        raise
     print(f"{source.model_zip} ({source.kind}) on {config.env_id}, {result.n_games} games:")
     print(f"  extrinsic reward {result.mean_reward:.2f} ± {result.std_reward:.2f}")
     print(
@@ -292,8 +299,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     )
     for subgoal, rate in result.subgoal_success.items():
         print(f"  subgoal {subgoal}: {rate:.0%} of {result.subgoal_attempts[subgoal]}")
-    if frames is not None:
-        codec = write_video(frames, args.video, fps=env.metadata.get("render_fps", 10))
+    if codec is not None:
         shown = min(args.video_games, result.n_games)
         print(f"  video: {args.video} ({codec}, the first {shown} game{'s' * (shown != 1)})")
     return 0

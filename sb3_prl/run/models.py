@@ -218,23 +218,10 @@ _PLACING = ("n_envs", "device")
 
 def _allocations(path: Path, fresh: BaseAlgorithm) -> dict[str, Any]:
     """The fresh model's device and env count, and a refusal where the zip's JSON asks
-    SB3's load to allocate more than the machine has: a few edited bytes (``buffer_size:
-    1e13``, ``net_arch: [60000, 60000]``) must not exhaust it before the weights are read.
-
-    A network must fit the zip's weights (float32, every network in a ``.pth`` file); a
-    replay buffer the machine's memory."""
+    SB3's load for a replay buffer larger than the machine's memory (``buffer_size:
+    1e13``: a few edited bytes must not exhaust it)."""
     with zipfile.ZipFile(path) as archive:
         data = json.loads(archive.read("data"))
-        weights = sum(i.file_size for i in archive.infolist() if i.filename.endswith(".pth"))
-    theirs = data.get("policy_kwargs")
-    if isinstance(theirs, dict) and ":serialized:" not in theirs:  # else rebuilt already
-        least = _least_parameters(theirs)
-        if 4 * least > weights:
-            raise UntrustedModelError(
-                f"{path}: its policy_kwargs {theirs} ask for a network of at least "
-                f"{least:,} parameters, but its weights hold {weights:,} bytes: refused, "
-                f"nothing was built; {TRUST_HINT}"
-            )
     memory = _physical_memory()
     per_step = 2 * sum(  # an observation and the next one
         int(np.prod(space.shape or ())) * np.dtype(space.dtype or np.float32).itemsize
@@ -248,6 +235,31 @@ def _allocations(path: Path, fresh: BaseAlgorithm) -> dict[str, Any]:
                 f"than this machine's {memory / 1e9:,.1f} GB: refused; {TRUST_HINT}"
             )
     return {key: getattr(fresh, key) for key in _PLACING if hasattr(fresh, key)}
+
+
+def _check_network_sizes(path: Path, config: TrainConfig, imports: ImportPolicy) -> None:
+    """Refuse a network larger than the zip's weights, asked for by the zip's JSON or by
+    the folder's config (``net_arch: [60000, 60000]``, HDQN's ``meta_net_arch``), before
+    anything is built: the weights must fit it anyway, and a few edited bytes must not
+    exhaust the machine. The weights' size is the one the zip declares, but no more than
+    4x the file (float32 weights barely compress: a larger one is forged)."""
+    with zipfile.ZipFile(path) as archive:
+        data = json.loads(archive.read("data"))
+        declared = sum(i.file_size for i in archive.infolist() if i.filename.endswith(".pth"))
+    weights = min(declared, 4 * path.stat().st_size)
+    ours = algo_kwargs(config.hyperparams or {}, imports)
+    for whose, values in (("its", data), ("its config's", ours)):
+        for key, value in values.items():
+            pickled = isinstance(value, dict) and ":serialized:" in value  # rebuilt, not read
+            if pickled or not any(part in key for part in ("net_arch", "policy_kwargs")):
+                continue
+            least = _least_parameters(value)
+            if 4 * least > weights:
+                raise UntrustedModelError(
+                    f"{path}: {whose} {key} {value} ask for a network of at least {least:,} "
+                    f"parameters, but its weights hold {weights:,} bytes: refused, nothing "
+                    f"was built; {TRUST_HINT}"
+                )
 
 
 def _physical_memory() -> int:
@@ -325,6 +337,7 @@ def load_model(
             env = env if env is not None else make_env(config, imports=imports)
             policy_ref = _policy_reference(path, entries.get("policy_class"), cls)
             buffer = _buffer_reference(entries.get("replay_buffer_class"))
+            _check_network_sizes(path, config, imports)
             fresh = _fresh_model(path, config, env, imports, policy_ref, buffer)
             custom = rebuilt_objects(path, entries, fresh, _rebuilt_from(config, entries))
             custom.update(_allocations(path, fresh))

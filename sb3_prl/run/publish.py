@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 import yaml
 from huggingface_hub import EvalResult, ModelCard, ModelCardData
 from tqdm.auto import tqdm
@@ -40,7 +39,7 @@ from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
 from sb3_prl.core.wrapper import find_prl_wrapper
 from sb3_prl.run.config import DEFAULT_EVAL_GAMES
 from sb3_prl.run.sources import ModelSource, open_model_source
-from sb3_prl.run.video import write_video
+from sb3_prl.run.video import VideoRecorder
 
 CARD_TEMPLATE = """---
 {{ card_data }}
@@ -152,12 +151,11 @@ def build_model_repo(
             progress.update(1)
 
             if video:
-                frames: list[np.ndarray] = []
                 video_env = envs.enter_context(source.make_env(render_mode="rgb_array"))
-                evaluate_games(model, video_env, video_games, seed=0, frames=frames)
-                write_video(
-                    frames, staging / "replay.mp4", fps=video_env.metadata.get("render_fps", 10)
-                )
+                fps = video_env.metadata.get("render_fps", 10)
+                recorder = VideoRecorder(staging / "replay.mp4", fps=fps)  # frames not kept
+                evaluate_games(model, video_env, video_games, seed=0, frames=recorder)
+                recorder.close()
             progress.update(1)
 
             _model_card(config, repo_id, evaluation, how).save(staging / "README.md")

@@ -398,6 +398,11 @@ def _safe_bases() -> tuple[type, ...]:
     )
 
 
+MAX_DATA_BYTES = 16_000_000
+"""The largest ``data`` entry of a model zip read: a plain save's is a few kB to a few
+hundred (its spaces' bounds included); a bomb of spaces is refused unread."""
+
+
 def serialized_entries(path: Path) -> dict[str, bytes]:
     """The pickled entries of an SB3 zip's ``data`` (name -> pickle bytes), unpickled never.
 
@@ -407,6 +412,12 @@ def serialized_entries(path: Path) -> dict[str, bytes]:
         with zipfile.ZipFile(path) as archive:
             if "data" not in archive.namelist():
                 raise ValueError("it has no 'data' entry")
+            size = archive.getinfo("data").file_size  # a read stops there (then its CRC)
+            if size > MAX_DATA_BYTES:
+                raise ValueError(
+                    f"its 'data' entry is {size:,} bytes, over the {MAX_DATA_BYTES:,} that "
+                    "an SB3 save needs"
+                )
             text = archive.read("data").decode()
     except (zipfile.BadZipFile, OSError, EOFError, UnicodeDecodeError) as error:
         raise ValueError(str(error)) from error

@@ -16,6 +16,8 @@ rebuilds the env, the zip, and the run's own evaluation when it has one.
 from __future__ import annotations
 
 import json
+import sys
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -119,6 +121,26 @@ def _zoo_folder(folder: Path, model_zip: Path | None, imports: ImportPolicy) -> 
     return ModelSource(config, run.model_zip, "rl-zoo run", folder=folder, imports=imports)
 
 
+def _leave_the_import_path(folder: Path) -> None:
+    """Take the current folder off ``sys.path`` when it lies inside ``folder``.
+
+    ``python -c``, ``-m``, a REPL or Jupyter import from the current folder first: run
+    from inside a downloaded folder, any module imported later (a planner package found
+    with ``find_spec``, a lazily imported library) could be the folder's own file.
+    """
+    here = Path.cwd().resolve()
+    if not here.is_relative_to(folder.resolve()):
+        return
+    entries = [p for p in sys.path if p in ("", ".") or Path(p).resolve() == here]
+    if entries:
+        sys.path[:] = [p for p in sys.path if p not in entries]
+        warnings.warn(
+            f"{folder}: the current folder is inside this model folder, so it was taken off "
+            "the import path (sys.path): its files cannot stand in for installed modules",
+            stacklevel=3,
+        )
+
+
 def open_model_source(
     path: str | Path,
     *,
@@ -149,6 +171,7 @@ def open_model_source(
         folder = folder.parent  # a checkpoint of an sb3-prl train run
     if not trust and (path.is_dir() or (folder / "config.yml").is_file() or is_zoo_run(folder)):
         refuse_links(folder)  # a zip you name is yours to name; the rest is read unasked
+        _leave_the_import_path(folder)
     if (folder / "config.yml").is_file():
         source = _train_folder(folder, model_zip, imports)
     elif folder.is_dir() and is_zoo_run(folder):

@@ -61,39 +61,86 @@ def _open_writer(path: Path, fps: float, size: tuple[int, int]) -> tuple[cv2.Vid
     )
 
 
+class VideoRecorder:
+    """Frames written to a video as they come, so that a long game costs no memory.
+
+    Use it as ``frames=`` of :func:`~sb3_prl.core.evaluation.evaluate_games` (it has
+    ``append``), then :meth:`close`: the file is written beside ``path`` and moved there
+    whole, so a failure leaves no half-written video. Opened at the first frame, whose
+    size every later frame must have.
+    """
+
+    def __init__(self, path: str | Path, fps: float = 10.0) -> None:
+        self.path, self.fps = Path(path), float(fps)
+        self.codec: str | None = None
+        self.frames = 0
+        self._writer: cv2.VideoWriter | None = None
+        self._partial: Path | None = None
+        self._size: tuple[int, int] = (0, 0)
+
+    def append(self, frame: np.ndarray) -> None:
+        height, width = frame.shape[:2]
+        if self._writer is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            handle, name = tempfile.mkstemp(
+                prefix=f".{self.path.stem}-", suffix=self.path.suffix, dir=self.path.parent
+            )
+            os.close(handle)
+            self._partial, self._size = Path(name), (height, width)
+            try:
+                self._writer, self.codec = _open_writer(self._partial, self.fps, (width, height))
+            except BaseException:
+                self.discard()
+                raise
+        if (height, width) != self._size:
+            self.discard()
+            raise ValueError(
+                f"frame of shape {frame.shape} in a {self._size[0]}x{self._size[1]} video"
+            )
+        self._writer.write(cv2.cvtColor(np.asarray(frame, dtype=np.uint8), cv2.COLOR_RGB2BGR))
+        self.frames += 1
+
+    def close(self) -> str:
+        """Finish the video at ``path``; returns the codec used."""
+        if self._writer is None or self._partial is None:
+            raise ValueError(f"no frames to write to {self.path}")
+        self._writer.release()
+        self._writer = None
+        try:
+            os.chmod(self._partial, 0o644)  # mkstemp's 0600 would hide the video from others
+            os.replace(self._partial, self.path)
+        finally:
+            self.discard()
+        codec = str(self.codec)
+        if codec not in BROWSER_CODECS:
+            warnings.warn(
+                f"{self.path}: this OpenCV has no H.264 or VP9 encoder; wrote {codec}, which "
+                "browsers and the Hugging Face Hub do not play",
+                stacklevel=2,
+            )
+        return codec
+
+    def discard(self) -> None:
+        """Drop the partial file (after a failure); the video at ``path`` is untouched."""
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+        if self._partial is not None:
+            self._partial.unlink(missing_ok=True)
+            self._partial = None
+
+
 def write_video(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10.0) -> str:
     """Encode RGB frames (H, W, 3, uint8) to ``path``; returns the codec used.
 
     The file is written beside ``path`` and moved there whole, so a failure leaves no
     half-written video.
     """
-    path = Path(path)
-    if not frames:
-        raise ValueError(f"no frames to write to {path}")
-    height, width = frames[0].shape[:2]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, partial_name = tempfile.mkstemp(
-        prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent
-    )
-    os.close(handle)
-    partial = Path(partial_name)
+    recorder = VideoRecorder(path, fps)
     try:
-        writer, codec = _open_writer(partial, fps, (width, height))
-        try:
-            for frame in frames:
-                if frame.shape[:2] != (height, width):
-                    raise ValueError(f"frame of shape {frame.shape} in a {height}x{width} video")
-                writer.write(cv2.cvtColor(np.asarray(frame, dtype=np.uint8), cv2.COLOR_RGB2BGR))
-        finally:
-            writer.release()
-        os.chmod(partial, 0o644)  # mkstemp's 0600 would hide the video from others
-        os.replace(partial, path)
-    finally:
-        partial.unlink(missing_ok=True)
-    if codec not in BROWSER_CODECS:
-        warnings.warn(
-            f"{path}: this OpenCV has no H.264 or VP9 encoder; wrote {codec}, which "
-            "browsers and the Hugging Face Hub do not play",
-            stacklevel=2,
-        )
-    return codec
+        for frame in frames:
+            recorder.append(frame)
+        return recorder.close()
+    except BaseException:
+        recorder.discard()
+        raise
