@@ -47,6 +47,8 @@ from sb3_prl.envs.montezuma import PLACES, RAM_BYTES, MontezumaAtoms, make_monte
 from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
+LONG_RUN = 10  # steps: a parted run this long outlasts the one-frame lag by far
+RUN_BUCKETS = ("1", "2-9", f"{LONG_RUN}+")
 EDGE_AXIS_MIN = 4  # RAM units: a rectangle taller than this has top and bottom edges that count
 
 
@@ -75,6 +77,16 @@ def play(seed: int, args: Args) -> dict:
     agreed, deaths, games = 0, 0, 1
     differences: Counter[str] = Counter()
     parted, from_edge, edge_steps, parted_steps = False, False, 0, 0
+    run, runs = 0, Counter[str]()  # steps of the current parted run; runs by length
+    long_steps = 0  # parted steps in runs of LONG_RUN or more
+
+    def end_run() -> None:
+        nonlocal run, long_steps
+        if run:
+            runs[_run_bucket(run)] += 1
+            long_steps += run if run >= LONG_RUN else 0
+        run = 0
+
     for action in actions:
         _, _, terminated, truncated, _ = env.step(int(action))
         ram, pixels = set(ram_atoms(env)), set(pixel_atoms(env))
@@ -87,7 +99,9 @@ def play(seed: int, args: Args) -> dict:
         ram_place, pixel_place = _place(ram), _place(pixels)
         if ram_place == pixel_place:
             parted = False
+            end_run()
         else:
+            run += 1
             if not parted:
                 ram_xy = ale.getRAM()[[RAM_BYTES["player_x"], RAM_BYTES["player_y"]]]
                 from_edge = _at_edge((float(ram_xy[0]), float(ram_xy[1])), ram_place) or (
@@ -102,8 +116,10 @@ def play(seed: int, args: Args) -> dict:
         if terminated or truncated:  # game over: a fresh game, as training plays them
             env.reset()
             parted = False
+            end_run()
             ram_atoms(env), pixel_atoms(env)
             lives, games = int(ale.getRAM()[RAM_BYTES["lives"]]), games + 1
+    end_run()
     env.close()
     return {
         "seed": seed,
@@ -114,8 +130,16 @@ def play(seed: int, args: Args) -> dict:
         "disagreeing_steps": args.steps - agreed,
         "places_parted": parted_steps,
         "places_parted_at_an_edge": edge_steps,
+        # A one-frame event (a take-off from a shared edge, a fall past a floor's end)
+        # parts the sticky places until the next place is reached: runs by length.
+        "parted_runs": {bucket: runs[bucket] for bucket in RUN_BUCKETS},
+        "places_parted_in_long_runs": long_steps,
         "top_disagreements": differences.most_common(args.top),
     }
+
+
+def _run_bucket(steps: int) -> str:
+    return "1" if steps == 1 else RUN_BUCKETS[1] if steps < LONG_RUN else RUN_BUCKETS[2]
 
 
 def _place(atoms: set[str]) -> str | None:
@@ -363,7 +387,8 @@ def main(args: Args) -> None:
     rows = []
     print(
         f"{'seed':>4} {'steps':>7} {'games':>5} {'deaths':>6} {'agreement':>10} "
-        f"{'differ':>6} {'places differ':>13} {'of them from an edge':>20}"
+        f"{'differ':>6} {'places differ':>13} {'of them from an edge':>20} "
+        f"{'in runs of ' + str(LONG_RUN) + '+':>14}"
     )
     for seed in (int(s) for s in args.seeds.split(",")):
         row = play(seed, args)
@@ -371,7 +396,8 @@ def main(args: Args) -> None:
         print(
             f"{seed:>4} {row['steps']:>7} {row['games']:>5} {row['deaths']:>6} "
             f"{row['agreement']:>9.2%} {row['disagreeing_steps']:>6} "
-            f"{row['places_parted']:>13} {row['places_parted_at_an_edge']:>20}"
+            f"{row['places_parted']:>13} {row['places_parted_at_an_edge']:>20} "
+            f"{row['places_parted_in_long_runs']:>14}"
         )
     total = sum(r["agreement"] * r["steps"] for r in rows) / sum(r["steps"] for r in rows)
     worst = min(r["agreement"] for r in rows)
@@ -391,6 +417,8 @@ def main(args: Args) -> None:
         "target_min_per_seed": 0.99,
         "places_parted_steps": places,
         "places_parted_at_an_edge_share": edge / max(places, 1),
+        "places_parted_in_long_runs_share": sum(r["places_parted_in_long_runs"] for r in rows)
+        / max(places, 1),
         "seconds": time.perf_counter() - start,
         "results": rows,
     }

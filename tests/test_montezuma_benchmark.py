@@ -156,6 +156,10 @@ def test_the_agreement_diagnosis_counts_a_place_reached_at_its_rectangles_edge()
     assert not at((x0 - 1.0, y0 + 1.5), "(at middle-ladder-bottom)")  # outside: not reached
     assert not at(None, "(at middle-ladder-bottom)") and not at((x0, y0), None)
     assert agreement._place({"(alive)", "(at rope)"}) == "(at rope)"
+    # Parted runs by length: one step (the frame lag alone), a few, or ten and more (a
+    # one-frame event whose places stick until the next place is reached).
+    buckets = [agreement._run_bucket(n) for n in (1, 2, 9, 10, 500)]
+    assert buckets == ["1", "2-9", "2-9", "10+", "10+"]
 
 
 def test_the_ablation_counts_what_exploration_costs_once_greedy_play_is_perfect() -> None:
