@@ -247,7 +247,7 @@ def test_a_zip_cannot_size_memory_beyond_its_weights(
     ):
         edit_data(folder / "model.zip", buffer_size=500, **{key: value})
         err = _refused_both_ways(
-            folder, rf"its {key} .* ask for a network of at least 9,000,000 parameters", capsys
+            folder, rf"its {key} .* ask for a network of at least 9,[\d,]+ parameters", capsys
         )
         assert "but its weights hold" in err
         edit_data(folder / "model.zip", **{key: None})
@@ -259,7 +259,7 @@ def test_the_folders_config_cannot_size_the_network_either(
     config = yaml.safe_load((folder / "config.yml").read_text())
     hyperparams = {**config["hyperparams"], "policy_kwargs": "dict(net_arch=[3000, 3000])"}
     _edit_config(folder, hyperparams=hyperparams)
-    _refused_both_ways(folder, r"its config's policy_kwargs .* at least 9,000,000", capsys)
+    _refused_both_ways(folder, r"its config's policy_kwargs .* at least 9,[\d,]+ param", capsys)
 
 
 def test_weights_the_zip_only_claims_do_not_count(
@@ -269,7 +269,15 @@ def test_weights_the_zip_only_claims_do_not_count(
     with zipfile.ZipFile(folder / "model.zip", "a", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("padding.pth", bytes(50_000_000))
     edit_data(folder / "model.zip", policy_kwargs={"net_arch": [3000, 3000]})
-    _refused_both_ways(folder, r"at least 9,000,000 parameters, but its weights hold", capsys)
+    _refused_both_ways(folder, r"its .pth entries declare 50,\d{3},\d{3} bytes in a", capsys)
+
+
+def test_a_network_is_counted_from_its_inputs(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # One layer of 200k units has 200k biases, but inputs x 200k weights: 40 MB and more.
+    edit_data(folder / "model.zip", policy_kwargs={"net_arch": [200_000]})
+    _refused_both_ways(folder, r"its policy_kwargs .* at least \d{2},\d{3},\d{3} param", capsys)
 
 
 def test_an_oversized_data_entry_is_refused_unread(
@@ -279,15 +287,32 @@ def test_an_oversized_data_entry_is_refused_unread(
     _refused_both_ways(folder, r"its 'data' entry is 17,\d{3},\d{3} bytes, over the", capsys)
 
 
+@pytest.mark.parametrize("where", ["inside", "beside"])
 def test_loading_from_inside_the_folder_takes_it_off_the_import_path(
-    folder: Path, monkeypatch: pytest.MonkeyPatch, recwarn: pytest.WarningsRecorder
+    folder: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    recwarn: pytest.WarningsRecorder,
+    where: str,
 ) -> None:
-    # python -c / -m, a REPL or Jupyter import from the current folder first
-    monkeypatch.chdir(folder)
+    # python -c / -m, a REPL or Jupyter import from the current folder first: from inside
+    # the folder its files are importable, from beside it the folder itself (a folder
+    # named up_fast_downward holding a script would be the planner).
+    here = folder if where == "inside" else folder.parent
+    monkeypatch.chdir(here)
     monkeypatch.setattr(sys, "path", ["", *sys.path])
-    load_published(".")
-    assert "" not in sys.path and str(folder) not in sys.path
+    load_published("." if where == "inside" else folder.name)
+    assert "" not in sys.path and str(here) not in sys.path
     assert any("taken off the import path" in str(w.message) for w in recwarn)
+
+
+def test_loading_from_further_away_leaves_the_import_path_alone(
+    folder: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # hub/ORG--NAME from a notebook's folder: the notebook's own modules stay importable
+    monkeypatch.chdir(folder.parent.parent)
+    monkeypatch.setattr(sys, "path", ["", *sys.path])
+    load_published(folder)
+    assert sys.path[0] == ""
 
 
 @pytest.mark.parametrize("name", ["config.yml", "model.zip", "results.json"])
@@ -399,3 +424,27 @@ def test_policy_kwargs_name_torch_classes_only() -> None:
     assert read == {"activation_fn": torch.nn.ReLU}
     with pytest.raises(ConfigError, match=r"config.yml: policy_kwargs=.*not a torch.nn class"):
         literal("dict(activation_fn=nn.init)", policy, "policy_kwargs")  # a module of functions
+
+
+def test_hdqns_subgoals_come_from_the_env_not_the_zip(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # HDQN sizes its meta-controller's output by subgoal_names: a million names in the
+    # zip's JSON would be a million outputs. A loaded model takes the env's.
+    import gymnasium as gym
+
+    from sb3_prl.learn.hdqn import HDQN
+
+    model = HDQN("HDQNPolicy", gym.make("sb3_prl/KeyDoor-PRL-v0"), learning_starts=50)
+    model.learn(100)
+    names = list(model.subgoal_names)
+    model.save(tmp_path / "hdqn.zip")
+    edit_data(tmp_path / "hdqn.zip", subgoal_names=[f"(x{i})" for i in range(1000)])
+    bare = ["evaluate", str(tmp_path / "hdqn.zip"), "--env", "sb3_prl/KeyDoor-PRL-v0"]
+    assert main([*bare, "--games", "1", "--algo", "hdqn"]) == 0, capsys.readouterr().err
+    from sb3_prl.run.models import load_model
+    from sb3_prl.training import make_env
+
+    env = make_env(TrainConfig(env_id="sb3_prl/KeyDoor-PRL-v0", algo="hdqn"))
+    loaded = load_model(tmp_path / "hdqn.zip", "hdqn", env=env, config=TrainConfig(algo="hdqn"))
+    assert list(loaded.subgoal_names) == names

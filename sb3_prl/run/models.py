@@ -213,7 +213,9 @@ def _buffer_reference(raw: bytes | None) -> type | None:
 
 # Plain (JSON) entries of a zip's data that SB3's load sets on the model before it
 # builds the network and the replay buffer, taken from the fresh model instead.
-_PLACING = ("n_envs", "device")
+_PLACING = ("n_envs", "device", "subgoal_names", "subgoal_preconditions")
+"""The env's, as the fresh model has them: HDQN sizes its meta-controller's output by
+``subgoal_names``, which the zip's JSON could make millions long."""
 
 
 def _allocations(path: Path, fresh: BaseAlgorithm) -> dict[str, Any]:
@@ -237,23 +239,32 @@ def _allocations(path: Path, fresh: BaseAlgorithm) -> dict[str, Any]:
     return {key: getattr(fresh, key) for key in _PLACING if hasattr(fresh, key)}
 
 
-def _check_network_sizes(path: Path, config: TrainConfig, imports: ImportPolicy) -> None:
+def _check_network_sizes(
+    path: Path, config: TrainConfig, imports: ImportPolicy, env: gym.Env
+) -> None:
     """Refuse a network larger than the zip's weights, asked for by the zip's JSON or by
     the folder's config (``net_arch: [60000, 60000]``, HDQN's ``meta_net_arch``), before
     anything is built: the weights must fit it anyway, and a few edited bytes must not
-    exhaust the machine. The weights' size is the one the zip declares, but no more than
-    4x the file (float32 weights barely compress: a larger one is forged)."""
+    exhaust the machine. Weights declared beyond 4x the file are refused too (float32
+    weights barely compress: a larger size is forged, or a bomb SB3 would read whole)."""
     with zipfile.ZipFile(path) as archive:
         data = json.loads(archive.read("data"))
         declared = sum(i.file_size for i in archive.infolist() if i.filename.endswith(".pth"))
-    weights = min(declared, 4 * path.stat().st_size)
+    on_disk = path.stat().st_size
+    if declared > 4 * on_disk:  # SB3 reads every .pth whole: a deflated block of zeros
+        raise UntrustedModelError(
+            f"{path}: its .pth entries declare {declared:,} bytes in a {on_disk:,}-byte file "
+            f"(weights barely compress): refused unread; {TRUST_HINT}"
+        )
+    weights = declared
+    inputs = gym.spaces.flatdim(env.observation_space)
     ours = algo_kwargs(config.hyperparams or {}, imports)
     for whose, values in (("its", data), ("its config's", ours)):
         for key, value in values.items():
             pickled = isinstance(value, dict) and ":serialized:" in value  # rebuilt, not read
             if pickled or not any(part in key for part in ("net_arch", "policy_kwargs")):
                 continue
-            least = _least_parameters(value)
+            least = _least_parameters(value, inputs)
             if 4 * least > weights:
                 raise UntrustedModelError(
                     f"{path}: {whose} {key} {value} ask for a network of at least {least:,} "
@@ -276,23 +287,24 @@ def _leaf_spaces(space: gym.Space) -> list[gym.Space]:
     return [space]
 
 
-def _least_parameters(value: Any) -> int:
-    """A lower bound of the parameters ``policy_kwargs`` ask for: layer widths
-    ``[a, b, c]`` need ``a*b + b*c`` weights, and any width ``w`` at least ``w`` biases.
+def _least_parameters(value: Any, inputs: int = 1) -> int:
+    """A lower bound of the parameters ``policy_kwargs`` or a ``net_arch`` ask for on
+    ``inputs`` input features: layer widths ``[a, b]`` need ``inputs*a + a*b`` weights,
+    and any other width ``w`` at least ``w`` biases.
 
-    >>> _least_parameters({"net_arch": [256, 256], "normalize_images": True})
-    65536
+    >>> _least_parameters({"net_arch": [256, 256], "normalize_images": True}, inputs=128)
+    98304
     """
     if isinstance(value, bool):
         return 0
     if isinstance(value, int):
         return max(value, 0)
     if isinstance(value, dict):
-        return sum(_least_parameters(item) for item in value.values())
+        return sum(_least_parameters(item, inputs) for item in value.values())
     if isinstance(value, list):
         widths = [v if isinstance(v, int) and not isinstance(v, bool) else 0 for v in value]
-        pairs = sum(a * b for a, b in pairwise(widths))
-        return max(pairs, sum(_least_parameters(item) for item in value))
+        layers = sum(a * b for a, b in pairwise([inputs, *widths]))
+        return max(layers, sum(_least_parameters(item, inputs) for item in value))
     return 0
 
 
@@ -337,7 +349,7 @@ def load_model(
             env = env if env is not None else make_env(config, imports=imports)
             policy_ref = _policy_reference(path, entries.get("policy_class"), cls)
             buffer = _buffer_reference(entries.get("replay_buffer_class"))
-            _check_network_sizes(path, config, imports)
+            _check_network_sizes(path, config, imports, env)
             fresh = _fresh_model(path, config, env, imports, policy_ref, buffer)
             custom = rebuilt_objects(path, entries, fresh, _rebuilt_from(config, entries))
             custom.update(_allocations(path, fresh))

@@ -122,14 +122,15 @@ def _zoo_folder(folder: Path, model_zip: Path | None, imports: ImportPolicy) -> 
 
 
 def _leave_the_import_path(folder: Path) -> None:
-    """Take the current folder off ``sys.path`` when it lies inside ``folder``.
+    """Take the current folder off ``sys.path`` when it lies inside ``folder``, or holds
+    it (then ``folder`` is importable by its name: ``up_fast_downward/``).
 
     ``python -c``, ``-m``, a REPL or Jupyter import from the current folder first: run
     from inside a downloaded folder, any module imported later (a planner package found
     with ``find_spec``, a lazily imported library) could be the folder's own file.
     """
-    here = Path.cwd().resolve()
-    if not here.is_relative_to(folder.resolve()):
+    here, inside = Path.cwd().resolve(), folder.resolve()
+    if not (here.is_relative_to(inside) or inside.parent == here):  # beside: a package
         return
     entries = [p for p in sys.path if p in ("", ".") or Path(p).resolve() == here]
     if entries:
