@@ -448,3 +448,17 @@ def test_hdqns_subgoals_come_from_the_env_not_the_zip(
     env = make_env(TrainConfig(env_id="sb3_prl/KeyDoor-PRL-v0", algo="hdqn"))
     loaded = load_model(tmp_path / "hdqn.zip", "hdqn", env=env, config=TrainConfig(algo="hdqn"))
     assert list(loaded.subgoal_names) == names
+
+
+def test_running_out_of_memory_on_load_is_one_line(
+    folder: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A buffer below the machine's memory may still not fit what is free: say so.
+    from stable_baselines3.common import buffers
+
+    def no_memory(*args: object, **kwargs: object) -> None:
+        raise MemoryError("Unable to allocate 1.12 GiB for an array")
+
+    monkeypatch.setattr(buffers.ReplayBuffer, "__init__", no_memory)
+    monkeypatch.setattr(buffers.DictReplayBuffer, "__init__", no_memory)
+    _refused_both_ways(folder, r"loading it ran out of memory \(Unable to allocate", capsys)

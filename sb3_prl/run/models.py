@@ -308,6 +308,13 @@ def _least_parameters(value: Any, inputs: int = 1) -> int:
     return 0
 
 
+def _out_of_memory(path: Path, error: MemoryError) -> ModelLoadError:
+    return ModelLoadError(
+        f"{path}: loading it ran out of memory ({str(error).splitlines()[0]}); its "
+        "buffer_size or network may be too large for this machine"
+    )
+
+
 def load_model(
     path: str | Path,
     algo: str = "dqn",
@@ -350,11 +357,16 @@ def load_model(
             policy_ref = _policy_reference(path, entries.get("policy_class"), cls)
             buffer = _buffer_reference(entries.get("replay_buffer_class"))
             _check_network_sizes(path, config, imports, env)
-            fresh = _fresh_model(path, config, env, imports, policy_ref, buffer)
+            try:
+                fresh = _fresh_model(path, config, env, imports, policy_ref, buffer)
+            except MemoryError as error:
+                raise _out_of_memory(path, error) from error
             custom = rebuilt_objects(path, entries, fresh, _rebuilt_from(config, entries))
             custom.update(_allocations(path, fresh))
     try:
         return cls.load(path, env=env, custom_objects=custom)
+    except MemoryError as error:  # SB3 builds the replay buffer the zip names
+        raise _out_of_memory(path, error) from error
     except _LOAD_ERRORS as error:
         detail = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise ModelLoadError(
