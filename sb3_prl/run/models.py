@@ -218,12 +218,10 @@ _PLACING = ("n_envs", "device", "subgoal_names", "subgoal_preconditions")
 ``subgoal_names``, which the zip's JSON could make millions long."""
 
 
-def _allocations(path: Path, fresh: BaseAlgorithm) -> dict[str, Any]:
+def _allocations(path: Path, data: dict[str, Any], fresh: BaseAlgorithm) -> dict[str, Any]:
     """The fresh model's device and env count, and a refusal where the zip's JSON asks
     SB3's load for a replay buffer larger than the machine's memory (``buffer_size:
     1e13``: a few edited bytes must not exhaust it)."""
-    with zipfile.ZipFile(path) as archive:
-        data = json.loads(archive.read("data"))
     memory = _physical_memory()
     per_step = 2 * sum(  # an observation and the next one
         int(np.prod(space.shape or ())) * np.dtype(space.dtype or np.float32).itemsize
@@ -240,7 +238,7 @@ def _allocations(path: Path, fresh: BaseAlgorithm) -> dict[str, Any]:
 
 
 def _check_network_sizes(
-    path: Path, config: TrainConfig, imports: ImportPolicy, env: gym.Env
+    path: Path, data: dict[str, Any], config: TrainConfig, imports: ImportPolicy, env: gym.Env
 ) -> None:
     """Refuse a network larger than the zip's weights, asked for by the zip's JSON or by
     the folder's config (``net_arch: [60000, 60000]``, HDQN's ``meta_net_arch``), before
@@ -248,7 +246,6 @@ def _check_network_sizes(
     exhaust the machine. Weights declared beyond 4x the file are refused too (float32
     weights barely compress: a larger size is forged, or a bomb SB3 would read whole)."""
     with zipfile.ZipFile(path) as archive:
-        data = json.loads(archive.read("data"))
         declared = sum(i.file_size for i in archive.infolist() if i.filename.endswith(".pth"))
     on_disk = path.stat().st_size
     if declared > 4 * on_disk:  # SB3 reads every .pth whole: a deflated block of zeros
@@ -356,13 +353,15 @@ def load_model(
             env = env if env is not None else make_env(config, imports=imports)
             policy_ref = _policy_reference(path, entries.get("policy_class"), cls)
             buffer = _buffer_reference(entries.get("replay_buffer_class"))
-            _check_network_sizes(path, config, imports, env)
+            with zipfile.ZipFile(path) as archive:  # its size checked by serialized_entries
+                data = json.loads(archive.read("data"))
+            _check_network_sizes(path, data, config, imports, env)
             try:
                 fresh = _fresh_model(path, config, env, imports, policy_ref, buffer)
             except MemoryError as error:
                 raise _out_of_memory(path, error) from error
             custom = rebuilt_objects(path, entries, fresh, _rebuilt_from(config, entries))
-            custom.update(_allocations(path, fresh))
+            custom.update(_allocations(path, data, fresh))
     try:
         return cls.load(path, env=env, custom_objects=custom)
     except MemoryError as error:  # SB3 builds the replay buffer the zip names
