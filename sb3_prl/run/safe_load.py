@@ -120,10 +120,6 @@ _PICKLE_GLOBALS = (
 )
 
 TRUST_HINT = "pass --trust (or trust=True) only if you trust whoever made it"
-# "module:name" as importlib, the wrapper's resolve_callable and gym.make read it: they
-# import exactly what stands before the first ":" (gym.make splits "pkg.mod:Taxi-v4"
-# there, and importlib finds "a b.py", "(x.py" or " x.py" as readily as "ab.py"), so all
-# of that text is the module, whatever it holds.
 
 
 @dataclass(frozen=True)
@@ -174,14 +170,8 @@ class ImportPolicy:
             raise ConfigError(
                 f"{self.source}: {what} {dotted!r} cannot be imported: {error}"
             ) from error
-        home = getattr(found, "__module__", None)
-        if not self.trust and not isinstance(home, str):
-            raise UntrustedModelError(
-                f"{self.source}: {what} {dotted!r} is a {type(found).__name__} with no "
-                f"home module: refused from a model you did not make; {TRUST_HINT}"
-            )
-        if isinstance(home, str):
-            self.check(home, f"{what} {dotted!r} (defined in {home})")
+        if not self.trust:
+            self._check_home(found, f"{what} {dotted!r}")
         return found
 
     def check_strings(self, value: Any, what: str) -> None:
@@ -204,8 +194,11 @@ class ImportPolicy:
             found = getattr(importlib.import_module(module), name, None)
         except ImportError:
             return  # the import's own error comes where it is used
-        if found is None:
-            return
+        if found is not None:
+            self._check_home(found, what)
+
+    def _check_home(self, found: Any, what: str) -> None:
+        """The module ``found`` was defined in (a module: itself) must pass the gate."""
         home = found.__name__ if inspect.ismodule(found) else getattr(found, "__module__", None)
         if not isinstance(home, str):
             raise UntrustedModelError(
@@ -227,6 +220,9 @@ def import_module_of(text: str) -> str | None:
     >>> import_module_of("(at key room)"), import_module_of("(payload:Taxi-v4")
     (None, '(payload')
     """
+    # importlib, resolve_callable and gym.make import exactly what stands before the
+    # first ":" (importlib finds "a b.py", "(x.py" or " x.py" as readily as "ab.py"),
+    # so all of that text is the module, whatever it holds.
     module, colon, _ = text.partition(":")
     return module if colon and module else None
 
