@@ -80,7 +80,7 @@ class Args:
     frameskip: int = 4  # emulator frames per agent step
     max_game_steps: int = 27_000  # a training game's limit: ALE v5's 108,000 frames
     max_subgoal_steps: int = 200  # agent steps an attempt at a subgoal may take
-    learning_rate: str = "1e-4"  # Adam's, for every method: a number or rl-zoo's lin_X (X to 0)
+    learning_rate: str = "1e-4"  # Adam's, every method: a number, lin_X (X to 0) or lin_X_Y_F
     buffer_size: int = 200_000  # transitions the replay buffer keeps
     learning_starts: int = 10_000  # agent steps of random play before learning
     batch_size: int = 64  # transitions per gradient step
@@ -304,7 +304,7 @@ def portable(settings: dict[str, Any]) -> dict[str, Any]:
 
 def settings_record(args: Args) -> dict[str, Any]:
     """The run's settings as its JSON keeps them: portable paths, and a learning rate
-    that is a number stored as one (a ``lin_X`` schedule stays its string)."""
+    that is a number stored as one (a ``lin_...`` schedule stays its string)."""
     settings = portable(asdict(args))
     rate = learning_rate(args.learning_rate, "--learning-rate")
     if isinstance(rate, float):

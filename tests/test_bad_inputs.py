@@ -344,3 +344,25 @@ def test_a_learning_rate_is_a_number_or_rl_zoos_linear_schedule() -> None:
         with pytest.raises(ConfigError, match="learning_rate=") as error:
             learning_rate(bad)
         assert repr(bad) in str(error.value) and why in str(error.value)
+
+
+def test_a_learning_rate_can_decay_to_a_floor_over_part_of_the_run() -> None:
+    from sb3_prl.run.hyperparams import algo_kwargs, learning_rate
+
+    # 2e-4 down to 1e-4 over the first 30% of the run (SB3's progress runs from 1 to 0),
+    # then 1e-4 to the end.
+    schedule = algo_kwargs({"learning_rate": "lin_2e-4_1e-4_0.3"})["learning_rate"]
+    assert schedule(1.0) == pytest.approx(2e-4)
+    assert schedule(0.85) == pytest.approx(1.5e-4)
+    assert schedule(0.7) == pytest.approx(1e-4) and schedule(0.0) == pytest.approx(1e-4)
+    for bad, why in (
+        ("lin_2e-4_1e-4", "lin_X_Y_F"),
+        ("lin_2e-4_1e-4_0.3_1", "lin_X_Y_F"),
+        ("lin_2e-4_0_0.3", "> 0"),
+        ("lin_2e-4_1e-4_0", "(0, 1]"),
+        ("lin_2e-4_1e-4_1.5", "(0, 1]"),
+        ("lin_2e-4_1e-4_soon", "a number"),
+    ):
+        with pytest.raises(ConfigError, match="learning_rate=") as error:
+            learning_rate(bad)
+        assert repr(bad) in str(error.value) and why in str(error.value)
