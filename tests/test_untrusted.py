@@ -253,6 +253,47 @@ def test_a_zip_cannot_size_memory_beyond_its_weights(
         edit_data(folder / "model.zip", **{key: None})
 
 
+@pytest.fixture(scope="module")
+def her_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A published Taxi folder whose config names SB3's HerReplayBuffer."""
+    config = TrainConfig(
+        env_id="sb3_prl/Taxi-PRL-v0",
+        total_timesteps=300,
+        n_eval_games=1,
+        runs_dir=str(tmp_path_factory.mktemp("her_runs")),
+        hyperparams={
+            "learning_starts": 100,
+            "buffer_size": 500,
+            "replay_buffer_class": "HerReplayBuffer",
+            "replay_buffer_kwargs": "dict(n_sampled_goal=2)",
+        },
+        checkpoint_freq=0,
+    )
+    run = train(config, progress_bar=False).run_dir
+    return build_model_repo(run, "them/taxi-her", tmp_path_factory.mktemp("dl"), video=False)
+
+
+def test_a_her_model_loads_safely_and_its_info_dicts_count_against_memory(
+    her_folder: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from stable_baselines3 import HerReplayBuffer
+
+    import sb3_prl.run.models as models
+
+    model, _ = load_published(her_folder)  # SB3's own buffer class needs no --trust
+    assert isinstance(model.replay_buffer, HerReplayBuffer)
+    # Taxi's slot: two 79-float observations + 30-float goals each way (632 bytes), the
+    # action (8) and reward/done/timeout (12): 652 bytes of arrays; HER adds an info dict.
+    slots = 10**6
+    monkeypatch.setattr(models, "_physical_memory", lambda: int(652 * slots * 1.05))
+    edit_data(her_folder / "model.zip", buffer_size=slots)
+    try:
+        err = _refused_both_ways(her_folder, r"its buffer_size 1,000,000 would take", capsys)
+    finally:
+        edit_data(her_folder / "model.zip", buffer_size=500)
+    assert "0.7 GB, more than this machine's 0.7 GB" in err
+
+
 def test_the_folders_config_cannot_size_the_network_either(
     folder: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

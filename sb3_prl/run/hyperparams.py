@@ -8,6 +8,7 @@ only what the :class:`~sb3_prl.run.safe_load.ImportPolicy` allows.
 from __future__ import annotations
 
 import ast
+import importlib
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -55,7 +56,12 @@ def literal(text: str, policy: ImportPolicy, what: str) -> Any:
                 if not isinstance(found, type):  # nn.ReLU, nn.Tanh: classes, not modules
                     raise ValueError(f"{dotted} is not a torch.nn class")
                 return found
-            return policy.import_object(_SB3_NAMES.get(dotted, dotted), what)
+            if dotted in _SB3_NAMES or dotted in _SB3_NAMES.values():
+                # A fixed set of SB3's own buffer classes: allowed from any config, so that
+                # a model trained with HER loads (and publishes) without --trust.
+                module, _, name = _SB3_NAMES.get(dotted, dotted).rpartition(".")
+                return getattr(importlib.import_module(module), name)
+            return policy.import_object(dotted, what)
         return ast.literal_eval(node)
 
     try:

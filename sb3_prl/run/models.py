@@ -12,6 +12,7 @@ import inspect
 import json
 import os
 import pickle
+import sys
 import zipfile
 import zlib
 from itertools import pairwise
@@ -20,7 +21,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3 import DQN
+from stable_baselines3 import DQN, HerReplayBuffer
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.policies import BasePolicy
@@ -223,10 +224,12 @@ def _allocations(path: Path, data: dict[str, Any], fresh: BaseAlgorithm) -> dict
     SB3's load for a replay buffer larger than the machine's memory (``buffer_size:
     1e13``: a few edited bytes must not exhaust it)."""
     memory = _physical_memory()
-    per_step = 2 * sum(  # an observation and the next one
-        int(np.prod(space.shape or ())) * np.dtype(space.dtype or np.float32).itemsize
-        for space in _leaf_spaces(fresh.observation_space)
-    )
+    per_step = 2 * _bytes(fresh.observation_space) + _bytes(fresh.action_space)  # obs, next
+    per_step += 3 * np.dtype(np.float32).itemsize  # reward, done, timeout
+    buffer_class = getattr(fresh, "replay_buffer_class", None)
+    if isinstance(buffer_class, type) and issubclass(buffer_class, HerReplayBuffer):
+        # HER keeps a Python dict of infos per slot, made when the buffer is built.
+        per_step += sys.getsizeof({}) + np.dtype(object).itemsize
     for key in ("buffer_size", "meta_buffer_size"):
         size = data.get(key)
         if memory and isinstance(size, (int, float)) and size * per_step > memory:
@@ -276,6 +279,14 @@ def _physical_memory() -> int:
         return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
     except (AttributeError, ValueError, OSError):
         return 0
+
+
+def _bytes(space: gym.Space) -> int:
+    """Bytes one value of ``space`` takes in SB3's replay buffer (its arrays' dtypes)."""
+    return sum(
+        int(np.prod(leaf.shape or ())) * np.dtype(leaf.dtype or np.float32).itemsize
+        for leaf in _leaf_spaces(space)
+    )
 
 
 def _leaf_spaces(space: gym.Space) -> list[gym.Space]:
