@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import cv2
@@ -193,6 +195,19 @@ def test_video_records_only_the_first_games_in_a_browser_codec(
         assert fourcc.lower() in ("avc1", "h264", "vp90", "vp09"), fourcc
     # the untrained agent plays 100-step games: one game is 100 frames, two are 200
     assert counts == {1: 100, 2: 200}
+
+
+def test_a_stopped_video_recording_leaves_no_file(run_dir: Path, tmp_path: Path) -> None:
+    videos = tmp_path / "videos"
+    args = ["evaluate", str(run_dir), "--games", "1000", "--video-games", "1000"]
+    with subprocess.Popen([SB3_PRL, *args, "--video", str(videos / "game.mp4")]) as command:
+        deadline = time.monotonic() + 120
+        while not any(p.stat().st_size for p in videos.glob("*")):  # frames are written
+            assert command.poll() is None and time.monotonic() < deadline
+            time.sleep(0.1)
+        command.terminate()  # SIGTERM, as kill and job schedulers send it
+        assert command.wait(timeout=60) == 128 + signal.SIGTERM
+    assert list(videos.iterdir()) == []  # neither the video nor its partial file
 
 
 def test_a_video_is_written_as_it_is_played_and_never_half(tmp_path: Path) -> None:

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -359,6 +362,25 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
+@contextlib.contextmanager
+def _stopped_like_ctrl_c() -> Iterator[None]:
+    """SIGTERM (``kill``, a scheduler's stop) ends a command through its cleanups, as
+    Ctrl-C does: a stopped ``evaluate --video`` or ``train`` leaves no half-written video
+    or run folder behind (Python's default would end the process where it stands)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread may set a handler: the caller's own is kept
+        return
+
+    def stop(signum: int, _frame: object) -> None:
+        raise SystemExit(128 + signum)  # the shell's status for a signal's stop
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """The ``sb3-prl`` command; returns its exit status (2: the input cannot be used)."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -376,7 +398,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "generalize": _generalize,
     }
     try:
-        return commands[args.command](args)
+        with _stopped_like_ctrl_c():
+            return commands[args.command](args)
     except (
         PlanningError,
         ConfigError,
