@@ -71,6 +71,14 @@ ROWS = [
         "--steps 1000000 --seeds S",
     ),
     (
+        "the same, learning rate lin_2e-4_1e-4_0.3 (2e-4 down to 1e-4 by 300k, then 1e-4)",
+        "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        "--exploration-final-eps 0.01 --learning-rate lin_2e-4_1e-4_0.3 "
+        "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k "
+        "--steps 1000000 --seeds S",
+    ),
+    (
         "the same, learning rate 2e-4 and eps floor 0 per subgoal (a mastered skill is greedy)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor0+lr2e-4_standard",
         f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
