@@ -58,6 +58,21 @@ def test_a_zoo_yaml_with_a_misspelt_key_names_the_file_and_the_key(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["my.yml"]  # no logs/ folder
 
 
+def test_a_zoo_yaml_with_a_schedule_rl_zoo_cannot_read_is_refused_before_it_runs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    conf = tmp_path / "my.yml"
+    entry = {"n_timesteps": 200, "learning_rate": "lin_2e-4_1e-4_0.3"}
+    conf.write_text(yaml.safe_dump({"sb3_prl/KeyDoor-v0": entry}))
+    args = ["zoo", "train", "--algo", "dqn", "--env", "sb3_prl/KeyDoor-v0", "-conf", str(conf)]
+    assert main(args) == 2
+    err = _one_line_error(capsys)
+    assert f"{conf}: sb3_prl/KeyDoor-v0: learning_rate='lin_2e-4_1e-4_0.3'" in err
+    assert "lin_X only" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["my.yml"]  # no logs/ folder
+
+
 def test_train_reads_a_yaml_of_rl_zoos_format(tmp_path: Path) -> None:
     conf = tmp_path / "mine.yml"
     conf.write_text(

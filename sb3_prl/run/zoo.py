@@ -140,6 +140,12 @@ def check_zoo_conf(args: Sequence[str]) -> None:
     message = unknown_keywords_message(kwargs, accepted_keywords(ZOO_ALGOS[algo]), algo)
     if message:
         raise ConfigError(f"{path}: {env_id}: {message}")
+    rate = kwargs.get("learning_rate")
+    if isinstance(rate, str) and rate.count("_") > 1:  # rl-zoo would fail to unpack it
+        raise ConfigError(
+            f"{path}: {env_id}: learning_rate={rate!r}: rl-zoo reads a number or lin_X only; "
+            "lin_X_Y_F is sb3-prl train's (sb3-prl train --conf FILE)"
+        )
 
 
 def run_zoo(command: str, args: Sequence[str]) -> int:
