@@ -42,34 +42,32 @@ def test_a_misspelt_env_kwarg_is_named_alone(
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_zoo_yaml_with_a_misspelt_key_names_the_file_and_the_key(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+@pytest.mark.parametrize(
+    ("entry", "said"),
+    [
+        # a misspelt key: named, with the one meant
+        ({"learning_rat": 0.001}, ["dqn takes no 'learning_rat'", "'learning_rate'"]),
+        # a schedule rl-zoo would fail to unpack, with a traceback, inside its own run
+        (
+            {"learning_rate": "lin_2e-4_1e-4_0.3"},
+            ["learning_rate='lin_2e-4_1e-4_0.3'", "rl-zoo reads a number or lin_X only"],
+        ),
+    ],
+)
+def test_a_zoo_yaml_rl_zoo_cannot_use_names_the_file_and_the_key_before_it_runs(
+    entry: dict[str, object],
+    said: list[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
     monkeypatch.chdir(tmp_path)
     conf = tmp_path / "my.yml"
-    conf.write_text(
-        yaml.safe_dump({"sb3_prl/KeyDoor-v0": {"n_timesteps": 200, "learning_rat": 0.001}})
-    )
+    conf.write_text(yaml.safe_dump({"sb3_prl/KeyDoor-v0": {"n_timesteps": 200, **entry}}))
     args = ["zoo", "train", "--algo", "dqn", "--env", "sb3_prl/KeyDoor-v0", "-conf", str(conf)]
     assert main(args) == 2
     err = _one_line_error(capsys)
-    assert f"{conf}: sb3_prl/KeyDoor-v0: dqn takes no 'learning_rat'" in err
-    assert "'learning_rate'" in err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["my.yml"]  # no logs/ folder
-
-
-def test_a_zoo_yaml_with_a_schedule_rl_zoo_cannot_read_is_refused_before_it_runs(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
-    monkeypatch.chdir(tmp_path)
-    conf = tmp_path / "my.yml"
-    entry = {"n_timesteps": 200, "learning_rate": "lin_2e-4_1e-4_0.3"}
-    conf.write_text(yaml.safe_dump({"sb3_prl/KeyDoor-v0": entry}))
-    args = ["zoo", "train", "--algo", "dqn", "--env", "sb3_prl/KeyDoor-v0", "-conf", str(conf)]
-    assert main(args) == 2
-    err = _one_line_error(capsys)
-    assert f"{conf}: sb3_prl/KeyDoor-v0: learning_rate='lin_2e-4_1e-4_0.3'" in err
-    assert "lin_X only" in err
+    assert f"{conf}: sb3_prl/KeyDoor-v0: {said[0]}" in err and said[1] in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["my.yml"]  # no logs/ folder
 
 

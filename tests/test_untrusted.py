@@ -26,17 +26,21 @@ from sb3_prl.publish import build_model_repo, load_published
 from sb3_prl.training import TrainConfig, plot_learning_curve, train
 
 
-@pytest.fixture(scope="module")
-def taxi_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def _train_taxi(runs_dir: Path, **hyperparams: object) -> Path:
     config = TrainConfig(
         env_id="sb3_prl/Taxi-PRL-v0",
         total_timesteps=300,
         n_eval_games=2,
-        runs_dir=str(tmp_path_factory.mktemp("runs")),
-        hyperparams={"learning_starts": 100, "buffer_size": 500},
+        runs_dir=str(runs_dir),
+        hyperparams={"learning_starts": 100, "buffer_size": 500, **hyperparams},
         checkpoint_freq=0,
     )
     return train(config, progress_bar=False).run_dir
+
+
+@pytest.fixture(scope="module")
+def taxi_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _train_taxi(tmp_path_factory.mktemp("runs"))
 
 
 @pytest.fixture
@@ -256,20 +260,11 @@ def test_a_zip_cannot_size_memory_beyond_its_weights(
 @pytest.fixture(scope="module")
 def her_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A published Taxi folder whose config names SB3's HerReplayBuffer."""
-    config = TrainConfig(
-        env_id="sb3_prl/Taxi-PRL-v0",
-        total_timesteps=300,
-        n_eval_games=1,
-        runs_dir=str(tmp_path_factory.mktemp("her_runs")),
-        hyperparams={
-            "learning_starts": 100,
-            "buffer_size": 500,
-            "replay_buffer_class": "HerReplayBuffer",
-            "replay_buffer_kwargs": "dict(n_sampled_goal=2)",
-        },
-        checkpoint_freq=0,
+    run = _train_taxi(
+        tmp_path_factory.mktemp("her_runs"),
+        replay_buffer_class="HerReplayBuffer",
+        replay_buffer_kwargs="dict(n_sampled_goal=2)",
     )
-    run = train(config, progress_bar=False).run_dir
     return build_model_repo(run, "them/taxi-her", tmp_path_factory.mktemp("dl"), video=False)
 
 
