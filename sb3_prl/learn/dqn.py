@@ -2,18 +2,21 @@
 
 Stock ``DQN`` trains on a PRL env unchanged; this subclass only replaces its one global
 ε schedule by :class:`~sb3_prl.learn.exploration.SubgoalExploration` when asked to, and
-its max-over-target bootstrap by Double DQN's (van Hasselt et al. 2016) when asked to.
-Everything else (buffers, save/load, callbacks) is SB3's own.
+its max-over-target bootstrap by Double DQN's (van Hasselt et al. 2016) when asked to,
+and its constant learning rate by a decay to a floor when asked to. Everything else
+(buffers, save/load, callbacks) is SB3's own.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3 import DQN
+from stable_baselines3.common.utils import ConstantSchedule, LinearSchedule
 from torch.nn import functional as F
 
 from sb3_prl.common import contract as keys
@@ -37,6 +40,11 @@ class PRLDQN(DQN):
         greedy action (Double DQN), not the target network's own max. The max of noisy
         estimates is biased upwards, and with subgoal-conditioned values that bias lets
         one subgoal's inflated values leak into the next through the bootstrap.
+    :param learning_rate_decay: ``{"final": F, "fraction": X}``: the (constant)
+        ``learning_rate`` decays linearly to F over the first fraction X of the run and
+        stays at F, as SB3's ``LinearSchedule`` does. A config's way to a schedule that
+        rl-zoo can read too (rl-zoo reads a learning rate as a number or ``lin_X`` only):
+        a rate high while the agent first learns, lower once it must keep what it knows.
     :param kwargs: :class:`stable_baselines3.DQN`'s arguments.
     """
 
@@ -45,9 +53,15 @@ class PRLDQN(DQN):
         *args: Any,
         subgoal_exploration: SubgoalExploration | dict[str, Any] | None = None,
         double_q: bool = False,
+        learning_rate_decay: Mapping[str, float] | None = None,
         **kwargs: Any,
     ) -> None:
         self.double_q = double_q
+        self.learning_rate_decay = dict(learning_rate_decay or {}) or None
+        if self.learning_rate_decay is not None:
+            kwargs["learning_rate"] = _decayed(
+                kwargs.get("learning_rate", 1e-4), self.learning_rate_decay
+            )
         if isinstance(subgoal_exploration, dict):
             subgoal_exploration = SubgoalExploration(**subgoal_exploration)
         self.subgoal_exploration = subgoal_exploration
@@ -137,3 +151,21 @@ class PRLDQN(DQN):
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/loss", float(np.mean(losses)))
+
+
+def _decayed(rate: Any, decay: Mapping[str, Any]) -> LinearSchedule:
+    """``rate`` (a number, or rl-zoo's ``ConstantSchedule`` of one) decayed as ``decay``
+    says; a clear error for anything else."""
+    if set(decay) != {"final", "fraction"}:
+        raise ValueError(f"learning_rate_decay={dict(decay)}: give exactly 'final' and 'fraction'")
+    start = rate.val if isinstance(rate, ConstantSchedule) else rate
+    if isinstance(start, bool) or not isinstance(start, (int, float)):
+        raise ValueError(
+            f"learning_rate_decay needs a constant learning_rate to decay, got {rate!r}"
+        )
+    final, fraction = decay["final"], decay["fraction"]
+    if not (isinstance(final, (int, float)) and 0 < final <= start):
+        raise ValueError(f"learning_rate_decay final={final!r}: a rate in (0, {start}]")
+    if not (isinstance(fraction, (int, float)) and 0 < fraction <= 1):
+        raise ValueError(f"learning_rate_decay fraction={fraction!r}: a fraction in (0, 1]")
+    return LinearSchedule(float(start), float(final), float(fraction))
