@@ -94,6 +94,14 @@ ROWS = [
         "--detector pixels --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+pxdet "
         "--steps 500000 --seeds S",
     ),
+    (
+        "the same, the pixel detector with its ladder-top fix (the row above had none)",
+        "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+pxdet-ladderfix_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        "--exploration-final-eps 0.01 "
+        "--detector pixels --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+pxdet-ladderfix "
+        "--steps 500000 --seeds S",
+    ),
     # One lever removed from the standard-protocol configuration without Double DQN (no
     # restores; prl_dqn.yml now adds Double DQN, Polyak and the 0.01 floor), 500k steps.
     (
