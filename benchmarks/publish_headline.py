@@ -28,7 +28,7 @@ from sb3_prl.sources import ModelSource
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "sb3_prl/MontezumaRevenge-PRL-v0"
-VARIANT = "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01"
+VARIANT = "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k"
 """benchmarks/montezuma.py's name of the run that trained the shipped recipe."""
 SEED = 0
 MODEL = ROOT / f"benchmarks/results/montezuma/{VARIANT}_standard_s{SEED}_model.zip"

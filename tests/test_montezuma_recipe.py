@@ -2,8 +2,8 @@
 
 `sb3-prl train --env sb3_prl/MontezumaRevenge-PRL-v0` (stock DQN, zoo_configs/dqn.yml)
 gets terminal subgoal timeouts, 3-step returns and gamma 0.95; `--algo prl_dqn`
-(prl_dqn.yml) adds ε per subgoal and Double DQN targets (docs/results.md, "Montezuma
-ablation"). Envs with no entry in prl_dqn.yml keep dqn.yml's.
+(prl_dqn.yml) adds ε per subgoal, Double DQN and Polyak targets and a decayed learning
+rate (docs/results.md, "Montezuma ablation"). Envs with no entry in prl_dqn.yml keep dqn.yml's.
 """
 
 from __future__ import annotations
@@ -55,6 +55,9 @@ def test_the_registered_id_builds_the_recipe_its_algo_carries(algo: str) -> None
     else:
         assert isinstance(model, PRLDQN) and model.double_q
         assert model.subgoal_exploration is not None
+        # 2e-4 while the skills are first learned, 1e-4 from 30% of the run on
+        rates = [model.lr_schedule(progress) for progress in (1.0, 0.7, 0.0)]
+        assert rates == pytest.approx([2e-4, 1e-4, 1e-4])
     env.close()
 
 
@@ -66,7 +69,9 @@ RECIPES = {
         "PRLDQN",
         "--methods prl-eps --protocols standard --timeout-terminates --n-steps 3 --gamma 0.95 "
         "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
-        "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01 --steps 1000000 --seeds 0",
+        "--learning-rate lin_2e-4_1e-4_0.3 "
+        "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k --steps 1000000 "
+        "--seeds 0",
     ),
     "dqn": (
         "prl-dqn",
@@ -101,6 +106,16 @@ def test_the_benchmarks_runs_trained_the_shipped_config(algo: str) -> None:
         exploration = made.pop("subgoal_exploration")
         assert exploration == {"anneal_on": "attempts", **shipped.pop("subgoal_exploration")}
         assert made.pop("double_q") is shipped.pop("double_q", False)
+        # PRLDQN makes the config's decay the schedule the benchmark gives as lin_X_Y_F
+        decay = shipped.pop("learning_rate_decay")
+        rate = PRLDQN(
+            "MlpPolicy",
+            "CartPole-v1",
+            learning_rate=shipped.pop("learning_rate"),
+            learning_rate_decay=decay,
+            _init_setup_model=False,
+        ).learning_rate
+        assert vars(made.pop("learning_rate")) == vars(rate)
     else:  # DQN's global ε schedule is a fraction of the run: the same steps to its floor
         entry, _ = zoo_entry(MONTEZUMA, algo)
         assert entry is not None

@@ -5,8 +5,8 @@
 
 # Montezuma's Revenge, room 1: the recipe that opens the door under the standard protocol
 # (no restores; docs/results.md, "Montezuma ablation"): ε per subgoal, terminal subgoal
-# timeouts, 3-step returns, γ 0.95, Double DQN targets, Polyak target updates and an ε
-# floor of 0.01 per subgoal.
+# timeouts, 3-step returns, γ 0.95, Double DQN targets, Polyak target updates, an ε
+# floor of 0.01 per subgoal and a learning rate of 2e-4 decayed to 1e-4 by 300k steps.
 sb3_prl/MontezumaRevenge-PRL-v0:
   env_kwargs:
     scale_ram: true
@@ -14,7 +14,10 @@ sb3_prl/MontezumaRevenge-PRL-v0:
     timeout_terminates: true     # a subgoal's step limit is a failure, not a truncation
   policy: MultiInputPolicy
   n_timesteps: !!float 1e6
-  learning_rate: !!float 1e-4
+  learning_rate: !!float 2e-4    # fast while the skills are first learned...
+  learning_rate_decay:           # ...then down to 1e-4 over the first 30% of the run and
+    final: !!float 1e-4          # kept there (PRLDQN's; rl-zoo reads a number or lin_X)
+    fraction: 0.3
   buffer_size: 200000
   learning_starts: 10000
   batch_size: 64

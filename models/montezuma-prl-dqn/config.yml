@@ -9,7 +9,10 @@ env_kwargs:
   timeout_terminates: true
   max_game_steps: 1500
 hyperparams:
-  learning_rate: 0.0001
+  learning_rate: 0.0002
+  learning_rate_decay:
+    final: 0.0001
+    fraction: 0.3
   buffer_size: 200000
   learning_starts: 10000
   batch_size: 64
