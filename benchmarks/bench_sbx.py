@@ -38,6 +38,7 @@ os.environ.setdefault(
 
 import gymnasium as gym
 import torch
+from bench_throughput import HYPER as THROUGHPUT_HYPER
 from gymnasium.wrappers import FlattenObservation
 from stable_baselines3.common.monitor import Monitor
 
@@ -46,16 +47,9 @@ from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
 CONFIGS = ("sb3-box", "sbx-box", "sb3-prl", "sbx-prl")
-HYPER: dict[str, Any] = {  # bench_throughput.py's shared settings
-    "learning_rate": 1e-4,
-    "buffer_size": 100_000,
-    "learning_starts": 1_000,
-    "batch_size": 64,
-    "train_freq": 4,
-    "target_update_interval": 2_000,
-    "policy_kwargs": {"net_arch": [256, 256]},
-    "seed": 0,
-}
+ROOT = RESULTS.parents[1]
+# bench_throughput.py's shared settings (run as a script, this folder is on sys.path)
+HYPER: dict[str, Any] = {k: v for k, v in THROUGHPUT_HYPER.items() if k != "device"}
 
 
 @dataclass
@@ -88,6 +82,12 @@ def steps_per_s(config: str, steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
+def _portable(path: str) -> str:
+    """``path`` relative to the repository when it lies inside it."""
+    resolved = Path(path).resolve()
+    return str(resolved.relative_to(ROOT)) if resolved.is_relative_to(ROOT) else path
+
+
 def main(args: Args) -> None:
     torch.set_num_threads(1)
     configs = args.configs.split(",")
@@ -104,7 +104,7 @@ def main(args: Args) -> None:
         print(f"{config:10} {median[config]:8.0f} {ratio:>17}")
     record = {
         "command": "python benchmarks/bench_sbx.py " + " ".join(sys.argv[1:]),
-        "args": asdict(args) | {"configs": configs},
+        "args": asdict(args) | {"configs": configs, "out": _portable(args.out)},
         "hyperparameters": HYPER,
         "steps_per_s_runs": runs,
         "steps_per_s": median,
