@@ -95,3 +95,8 @@ def test_a_decay_that_cannot_be_followed_is_named(
             learning_rate_decay=decay,
         )
     assert said in str(error.value)
+
+
+def test_a_positional_learning_rate_is_not_silently_ignored() -> None:
+    with pytest.raises(TypeError, match="learning_rate_decay needs learning_rate as a keyword"):
+        PRLDQN("MultiInputPolicy", make_keydoor_prl_env(), 2e-4, learning_rate_decay=DECAY)

@@ -9,6 +9,7 @@ and its constant learning rate by a decay to a floor when asked to. Everything e
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -59,9 +60,10 @@ class PRLDQN(DQN):
         self.double_q = double_q
         self.learning_rate_decay = dict(learning_rate_decay or {}) or None
         if self.learning_rate_decay is not None:
-            kwargs["learning_rate"] = _decayed(
-                kwargs.get("learning_rate", 1e-4), self.learning_rate_decay
-            )
+            if len(args) > 2:  # DQN(policy, env, learning_rate, ...)
+                raise TypeError("learning_rate_decay needs learning_rate as a keyword")
+            rate = kwargs.get("learning_rate", _DQN_DEFAULT_RATE)
+            kwargs["learning_rate"] = _decayed(rate, self.learning_rate_decay)
         if isinstance(subgoal_exploration, dict):
             subgoal_exploration = SubgoalExploration(**subgoal_exploration)
         self.subgoal_exploration = subgoal_exploration
@@ -151,6 +153,9 @@ class PRLDQN(DQN):
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/loss", float(np.mean(losses)))
+
+
+_DQN_DEFAULT_RATE = inspect.signature(DQN.__init__).parameters["learning_rate"].default
 
 
 def _decayed(rate: Any, decay: Mapping[str, Any]) -> LinearSchedule:
