@@ -11,6 +11,10 @@ configuration runs ``--repeats`` times, interleaved, and the median is kept.
 per subgoal, 3-step returns, Double DQN targets, Polyak target updates; the shared
 settings below otherwise), ``prl-eps+nstep+ddqn`` the same with DQN's target copies;
 ``+polyak16`` averages about as fast (tau 0.02) at every fourth gradient step.
+``+fused`` gives Adam torch's fused kernel (``optimizer_kwargs={"fused": True}``, as
+prl_dqn.yml does): the same update to float rounding in a few calls instead of a dozen
+per weight tensor; ``dqn-box+fused`` is plain DQN with it, so that the levers' own cost
+is measured apart from the optimizer's.
 ``+subproc2`` runs it on two envs in a ``SubprocVecEnv``, one process each, with two
 gradient steps per rollout so that updates per transition stay the same: it needs two
 free cores.
@@ -67,6 +71,7 @@ from sb3_prl.run.script_args import comma_list, parse_args
 RESULTS = Path(__file__).resolve().parent / "results"
 CONFIGS = (
     "dqn-box",
+    "dqn-box+fused",
     "dqn",
     "prl-dqn",
     "prl-eps",
@@ -76,6 +81,7 @@ CONFIGS = (
     "prl-eps+nstep+ddqn",
     "prl-eps+nstep+ddqn+polyak",
     "prl-eps+nstep+ddqn+polyak16",
+    "prl-eps+nstep+ddqn+polyak+fused",
     "prl-eps+nstep+ddqn+subproc2",
 )
 BASE = "dqn-box"  # the run a user compares with: SB3's DQN on ALE's own RAM Box
@@ -112,10 +118,14 @@ def prl_env(**kwargs: Any) -> gym.Env:
 def build(config: str) -> tuple[Callable[[], Any], str]:
     """A factory of the model of one configuration, and what it means."""
     parts = set(config.split("+"))
-    if config == "dqn-box":
+    hyper = dict(HYPER)
+    if "fused" in parts:  # Adam's fused kernel: the same update to float rounding
+        hyper["policy_kwargs"] = {**HYPER["policy_kwargs"], "optimizer_kwargs": {"fused": True}}
+    if config.startswith("dqn-box"):
         return (
-            lambda: DQN("MlpPolicy", Monitor(make_montezuma_base_env(scale_ram=True)), **HYPER),
-            "plain SB3 DQN, MlpPolicy on ALE/MontezumaRevenge-v5's RAM Box, scaled to [0, 1]",
+            lambda: DQN("MlpPolicy", Monitor(make_montezuma_base_env(scale_ram=True)), **hyper),
+            "plain SB3 DQN, MlpPolicy on ALE/MontezumaRevenge-v5's RAM Box, scaled to [0, 1]"
+            + (", fused Adam" if "fused" in parts else ""),
         )
     if config == "dqn":
         return (
@@ -124,7 +134,7 @@ def build(config: str) -> tuple[Callable[[], Any], str]:
                 FilterObservation(
                     prl_env(reward_mode="extrinsic", end_on_subgoal=False), [keys.OBSERVATION]
                 ),
-                **HYPER,
+                **hyper,
             ),
             "flat DQN, same RAM observation (Dict of one key)",
         )
@@ -155,8 +165,8 @@ def build(config: str) -> tuple[Callable[[], Any], str]:
         if "subproc2" in parts:
             extra["gradient_steps"] = 2  # the same updates per transition as one env
         if "prl-eps" in parts:
-            return PRLDQN("MultiInputPolicy", env, subgoal_exploration={}, **{**HYPER, **extra})
-        return DQN("MultiInputPolicy", env, **{**HYPER, **extra})
+            return PRLDQN("MultiInputPolicy", env, subgoal_exploration={}, **{**hyper, **extra})
+        return DQN("MultiInputPolicy", env, **{**hyper, **extra})
 
     return make, "PRL env, " + ", ".join(sorted(parts))
 
@@ -191,7 +201,10 @@ PARTS: dict[str, tuple[tuple[str, str], ...]] = {
     "buffer_add": (("buffers.py", "add"),),
     "buffer_sample": (("buffers.py", "sample"),),
     "train": (("dqn/dqn.py", "train"), ("sb3_prl/learn/dqn.py", "train")),
-    "target_update": (("common/utils.py", "polyak_update"),),
+    "target_update": (
+        ("common/utils.py", "polyak_update"),
+        ("sb3_prl/learn/dqn.py", "_polyak_update"),
+    ),
     "act": (("off_policy_algorithm.py", "_sample_action"),),
     "deepcopy": (("copy.py", "deepcopy"),),
 }

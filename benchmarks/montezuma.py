@@ -99,6 +99,7 @@ class Args:
     double_q: bool = False  # prl-eps: Double DQN targets (PRLDQN(double_q=True))
     target_update_interval: int = 2_000  # agent steps between two target-network updates
     tau: float = 1.0  # the target's update: 1 copies, < 1 is a Polyak average (DQN's tau)
+    fused_adam: bool = False  # Adam's fused kernel (prl_dqn.yml's): same update, less time
     ppo_envs: int = 8  # ppo-rnd: envs of its rollouts (one process, as DQN's one env)
     rnd_coef: float = 1.0  # ppo-rnd: weight of the normalised novelty bonus
     keep_eval_models: bool = False  # save the model at every point of the curve, to replay dips
@@ -163,6 +164,8 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
         "device": args.device,
         "policy_kwargs": {"net_arch": [256, 256]} if args.obs == "ram" else {},
     }
+    if args.fused_adam:
+        hyper["policy_kwargs"]["optimizer_kwargs"] = {"fused": True}
     if args.n_steps > 1:
         from sb3_prl.buffers import DictNStepReplayBuffer
 

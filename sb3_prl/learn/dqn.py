@@ -67,6 +67,7 @@ class PRLDQN(DQN):
         if isinstance(subgoal_exploration, dict):
             subgoal_exploration = SubgoalExploration(**subgoal_exploration)
         self.subgoal_exploration = subgoal_exploration
+        self._weights: tuple[Any, Any, list[th.Tensor], list[th.Tensor]] | None = None
         super().__init__(*args, **kwargs)
         if subgoal_exploration is not None:
             space = self.observation_space
@@ -119,13 +120,36 @@ class PRLDQN(DQN):
                 self.logger.record(f"subgoal_eps/{name}", eps)
 
     def _on_step(self) -> None:
+        """DQN's ``_on_step``: the target update, then the ε schedule or ε per subgoal.
+
+        The target update is SB3's ``polyak_update`` arithmetic to the bit (scale by
+        1 - τ, add τ times the online weights), done by one ``torch._foreach`` call per
+        operation over all the weights: with Polyak updates at every gradient step, as
+        the Montezuma recipe has, SB3's loop over the tensors one by one cost 54 µs an
+        update, the fused calls 23 (benchmarks/bench_throughput.py).
+        """
+        self._n_calls += 1
+        if self._n_calls % max(self.target_update_interval // self.n_envs, 1) == 0:
+            online, target = self._target_pairs()
+            _polyak_update(online, target, self.tau)
+            _polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
         if self.subgoal_exploration is None:
-            super()._on_step()
-            return
-        rate = self.exploration_rate  # set by predict; DQN's schedule must not overwrite it
-        super()._on_step()
-        self.exploration_rate = rate
-        self.logger.record("rollout/exploration_rate", rate)
+            self.exploration_rate = self.exploration_schedule(self._current_progress_remaining)
+        # else: set by predict, from the subgoals; DQN's schedule must not overwrite it
+        self.logger.record("rollout/exploration_rate", self.exploration_rate)
+
+    def _target_pairs(self) -> tuple[list[th.Tensor], list[th.Tensor]]:
+        """The online and target weights, listed once: walking the modules every update
+        costs as much as the update itself. Listed again if either network is replaced."""
+        weights = self._weights
+        if weights is None or weights[0] is not self.q_net or weights[1] is not self.q_net_target:
+            online: list[th.Tensor] = list(self.q_net.parameters())
+            target: list[th.Tensor] = list(self.q_net_target.parameters())
+            weights = self._weights = (self.q_net, self.q_net_target, online, target)
+        return weights[2], weights[3]
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_weights"]
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """SB3's DQN update; with ``double_q`` the bootstrap is Double DQN's."""
@@ -140,8 +164,9 @@ class PRLDQN(DQN):
             discounts = getattr(data, "discounts", None)  # SB3 >= 2.7: n-step discounts
             discounts = self.gamma if discounts is None else discounts
             with th.no_grad():
-                greedy = self.q_net(data.next_observations).argmax(dim=1, keepdim=True)
-                next_q = th.gather(self.q_net_target(data.next_observations), 1, greedy)
+                online_next, target_next = self._next_values(data.next_observations)
+                greedy = online_next.argmax(dim=1, keepdim=True)
+                next_q = th.gather(target_next, 1, greedy)
                 target = data.rewards + (1 - data.dones) * discounts * next_q
             current = th.gather(self.q_net(data.observations), 1, data.actions.long())
             loss = F.smooth_l1_loss(current, target)
@@ -153,6 +178,36 @@ class PRLDQN(DQN):
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/loss", float(np.mean(losses)))
+
+    def _next_values(self, next_obs: Any) -> tuple[th.Tensor, th.Tensor]:
+        """The online and the target network's values of the next observations.
+
+        A features extractor with no weights and no state (``CombinedExtractor`` and
+        ``FlattenExtractor`` on vector observations) gives both networks the same
+        features, so they are computed once; any other extractor runs in each network.
+        """
+        online, target = self.q_net, self.q_net_target
+        if _stateless(online.features_extractor) and _stateless(target.features_extractor):
+            features = online.extract_features(next_obs, online.features_extractor)
+            return online.q_net(features), target.q_net(features)
+        return online(next_obs), target(next_obs)
+
+
+def _polyak_update(params: list[th.Tensor], targets: list[th.Tensor], tau: float) -> None:
+    """SB3's ``polyak_update`` (``target = target * (1 - tau) + tau * param``, in that
+    order, so the result is the same to the bit) in two calls over all the tensors."""
+    if len(params) != len(targets):
+        raise ValueError(f"{len(params)} tensors to average into {len(targets)}")
+    if not targets:
+        return
+    with th.no_grad():
+        th._foreach_mul_(targets, 1 - tau)
+        th._foreach_add_(targets, params, alpha=tau)
+
+
+def _stateless(module: th.nn.Module) -> bool:
+    """No weights and no buffers: its output depends on its input alone."""
+    return next(module.parameters(), None) is None and next(module.buffers(), None) is None
 
 
 _DQN_DEFAULT_RATE = inspect.signature(DQN.__init__).parameters["learning_rate"].default

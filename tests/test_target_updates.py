@@ -1,0 +1,95 @@
+"""PRLDQN's target update and Double DQN's next values: SB3's numbers, in fewer calls.
+
+The Montezuma recipe averages the target network at every gradient step (τ 0.005), and
+Double DQN reads the next observations through both networks; PRLDQN does both with
+fewer tensor calls (benchmarks/bench_throughput.py). These tests hold it to SB3's
+results to the bit.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import pytest
+import torch as th
+from stable_baselines3 import DQN
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+from sb3_prl.envs.keydoor import make_keydoor_prl_env
+from sb3_prl.learn.dqn import PRLDQN
+
+
+def polyak_run(algo: type[DQN], steps: int = 400) -> DQN:
+    model = algo(
+        "MultiInputPolicy",
+        make_keydoor_prl_env(),
+        learning_starts=50,
+        target_update_interval=1,  # a Polyak average after every step
+        tau=0.05,
+        seed=0,
+        device="cpu",
+    )
+    return model.learn(steps)
+
+
+def test_polyak_target_updates_are_sb3s_to_the_bit() -> None:
+    ours, theirs = polyak_run(PRLDQN), polyak_run(DQN)
+    pairs = list(zip(ours.q_net_target.parameters(), theirs.q_net_target.parameters(), strict=True))
+    assert pairs and all(th.equal(mine, sb3) for mine, sb3 in pairs)
+    # and the target did move away from its start and trail the online network
+    online = list(ours.q_net.parameters())
+    assert not all(
+        th.equal(a, b) for a, b in zip(online, ours.q_net_target.parameters(), strict=True)
+    )
+
+
+def test_the_target_update_follows_replaced_networks(tmp_path: Path) -> None:
+    """A loaded model's weights are the ones averaged, not those listed before the load."""
+    model = polyak_run(PRLDQN, steps=100)
+    model.save(tmp_path / "model.zip")
+    loaded = PRLDQN.load(tmp_path / "model.zip", env=make_keydoor_prl_env())
+    assert loaded._weights is None  # the list is not saved
+    loaded.learn(100)
+    assert loaded._weights is not None
+    assert loaded._target_pairs()[0][0] is next(loaded.q_net.parameters())
+    model.policy = loaded.policy
+    model._create_aliases()  # as set_parameters or a new policy does: new networks
+    online, target = model._target_pairs()
+    assert online[0] is next(loaded.q_net.parameters())
+    assert target[0] is next(loaded.q_net_target.parameters())
+
+
+class LinearExtractor(BaseFeaturesExtractor):
+    """A features extractor with weights: each network keeps its own."""
+
+    def __init__(self, space: gym.spaces.Dict) -> None:
+        size = sum(gym.spaces.flatdim(sub) for sub in space.spaces.values())
+        super().__init__(space, features_dim=8)
+        self.linear = th.nn.Linear(size, 8)
+
+    def forward(self, obs: dict[str, th.Tensor]) -> th.Tensor:
+        return self.linear(th.cat([obs[key] for key in sorted(obs)], dim=1))
+
+
+@pytest.mark.parametrize("extractor", [None, LinearExtractor])
+def test_double_q_next_values_are_each_networks_own(extractor: type | None) -> None:
+    policy_kwargs = {} if extractor is None else {"features_extractor_class": extractor}
+    model = PRLDQN(
+        "MultiInputPolicy",
+        make_keydoor_prl_env(),
+        double_q=True,
+        learning_starts=0,
+        policy_kwargs=policy_kwargs,
+        seed=0,
+        device="cpu",
+    )
+    model.learn(100)
+    with th.no_grad():  # the two networks far apart, extractors included
+        for weight in model.q_net_target.parameters():
+            weight.add_(th.randn_like(weight))
+    batch = model.replay_buffer.sample(16)  # type: ignore[union-attr]
+    with th.no_grad():
+        online, target = model._next_values(batch.next_observations)
+        assert th.equal(online, model.q_net(batch.next_observations))
+        assert th.equal(target, model.q_net_target(batch.next_observations))
