@@ -12,15 +12,16 @@ per subgoal, 3-step returns, Double DQN targets, Polyak target updates; the shar
 settings below otherwise), ``prl-eps+nstep+ddqn`` the same with DQN's target copies;
 ``+polyak16`` averages about as fast (tau 0.02) at every fourth gradient step.
 ``+fused`` gives Adam torch's fused kernel (``optimizer_kwargs={"fused": True}``, as
-prl_dqn.yml does): the same update to float rounding in a few calls instead of a dozen
-per weight tensor; ``dqn-box+fused`` is plain DQN with it, so that the levers' own cost
-is measured apart from the optimizer's.
+prl_dqn.yml does, so ``prl-eps+nstep+ddqn+polyak+fused`` is its whole recipe): the same
+update to float rounding in a few calls instead of a dozen per weight tensor;
+``dqn-box+fused`` is plain DQN with it, so that the levers' own cost is measured apart
+from the optimizer's.
 ``+subproc2`` runs it on two envs in a ``SubprocVecEnv``, one process each, with two
 gradient steps per rollout so that updates per transition stay the same: it needs two
 free cores.
 
 Whole-run ratios swing by several percent from one run to the next, more than a cheap
-lever costs. So each DQN configuration's per-step bookkeeping, DQN's ``_on_step`` (the
+lever costs. So each DQN configuration's per-step bookkeeping, its ``_on_step`` (the
 target update and the ε schedule: the part Polyak updates change), is also timed alone,
 ``--calls`` times on a trained model, in microseconds per environment step.
 
@@ -172,12 +173,13 @@ def build(config: str) -> tuple[Callable[[], Any], str]:
 
 
 def on_step_us(model: Any, calls: int) -> float | None:
-    """Microseconds of DQN's own ``_on_step`` (target update, ε schedule) per env step."""
+    """Microseconds of the model's ``_on_step`` (target update, ε schedule) per env step:
+    SB3's for DQN, PRLDQN's own (the same target update in fewer calls) for PRLDQN."""
     if not isinstance(model, DQN) or calls <= 0:
         return None
     start = time.perf_counter()
     for _ in range(calls):
-        DQN._on_step(model)
+        model._on_step()
     return (time.perf_counter() - start) / calls * 1e6
 
 

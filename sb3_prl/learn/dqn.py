@@ -17,6 +17,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3 import DQN
+from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.utils import ConstantSchedule, LinearSchedule
 from torch.nn import functional as F
 
@@ -84,8 +85,10 @@ class PRLDQN(DQN):
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
     ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        if deterministic or self.subgoal_exploration is None:
+        if self.subgoal_exploration is None:
             return super().predict(observation, state, episode_start, deterministic)
+        if deterministic:
+            return self._greedy(observation, state, episode_start)
         assert isinstance(observation, dict)
         goals = np.asarray(observation[keys.DESIRED_GOAL])
         eps = self.subgoal_exploration.epsilons(goals)
@@ -97,10 +100,57 @@ class PRLDQN(DQN):
             return self.policy.predict(observation, state, episode_start, True)
         if explore.all():
             return np.array([self.action_space.sample() for _ in explore]), state
-        action, state = self.policy.predict(observation, state, episode_start, True)
+        action, state = self._greedy(observation, state, episode_start)
         for i in np.flatnonzero(explore):
             action[i] = self.action_space.sample()
         return action, state
+
+    def _greedy(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None,
+        episode_start: np.ndarray | None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """The greedy actions of a batch of vector Dict observations, as
+        ``policy.predict(..., deterministic=True)`` gives them, with less around the
+        forward pass.
+
+        SB3's ``predict`` deep-copies the Dict, copies and checks each key, and walks
+        every module to set eval mode, at every step: for the Montezuma PRL env that was
+        83 µs of a 36 µs forward pass, and the action is chosen at every step. Here the
+        arrays go to tensors as they are, and eval mode is set only when it is not set
+        yet. Anything else (one unbatched observation, images, a key missing) takes
+        SB3's path, which also says what is wrong.
+        """
+        tensors = self._batch_tensors(observation)
+        if tensors is None:
+            return self.policy.predict(observation, state, episode_start, True)
+        if self.policy.training:
+            self.policy.set_training_mode(False)
+        with th.no_grad():
+            q_values = self.q_net(tensors)
+        return q_values.argmax(dim=1).cpu().numpy(), state
+
+    def _batch_tensors(self, observation: Any) -> dict[str, th.Tensor] | None:
+        """Tensors of a batch of vector Dict observations, or None for SB3's path."""
+        space = self.observation_space
+        if not isinstance(observation, dict) or not isinstance(space, spaces.Dict):
+            return None
+        if observation.keys() != space.spaces.keys():
+            return None
+        tensors = {}
+        for key, value in observation.items():
+            sub = space.spaces[key]
+            if (
+                not isinstance(value, np.ndarray)
+                or not isinstance(sub, spaces.Box)
+                or is_image_space(sub)
+                or value.shape[1:] != sub.shape
+                or value.ndim != len(sub.shape) + 1
+            ):
+                return None
+            tensors[key] = th.as_tensor(value, device=self.device)
+        return tensors
 
     def _update_info_buffer(
         self, infos: list[dict[str, Any]], dones: np.ndarray | None = None

@@ -1,9 +1,9 @@
-"""PRLDQN's target update and Double DQN's next values: SB3's numbers, in fewer calls.
+"""PRLDQN's shortcuts: SB3's numbers, in fewer calls.
 
-The Montezuma recipe averages the target network at every gradient step (τ 0.005), and
-Double DQN reads the next observations through both networks; PRLDQN does both with
-fewer tensor calls (benchmarks/bench_throughput.py). These tests hold it to SB3's
-results to the bit.
+The Montezuma recipe averages the target network at every gradient step (τ 0.005),
+Double DQN reads the next observations through both networks, and the greedy action is
+chosen at nearly every step; PRLDQN does each with fewer tensor calls than SB3's general
+path (benchmarks/bench_throughput.py). These tests hold it to SB3's results to the bit.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import pytest
 import torch as th
 from stable_baselines3 import DQN
@@ -93,3 +94,40 @@ def test_double_q_next_values_are_each_networks_own(extractor: type | None) -> N
         online, target = model._next_values(batch.next_observations)
         assert th.equal(online, model.q_net(batch.next_observations))
         assert th.equal(target, model.q_net_target(batch.next_observations))
+
+
+def exploring_model() -> PRLDQN:
+    model = PRLDQN(
+        "MultiInputPolicy",
+        make_keydoor_prl_env(),
+        subgoal_exploration={"final_eps": 0.0, "anneal_attempts": 1},
+        learning_starts=0,
+        seed=0,
+        device="cpu",
+    )
+    return model.learn(200)
+
+
+def test_greedy_actions_are_the_policys_own() -> None:
+    model = exploring_model()
+    batch = model.replay_buffer.sample(64).observations  # type: ignore[union-attr]
+    observations = {key: value.numpy() for key, value in batch.items()}
+    model.policy.set_training_mode(True)  # as after a gradient step
+    ours, _ = model.predict(observations, deterministic=True)
+    assert not model.policy.training  # eval mode set, as SB3's predict does
+    theirs, _ = model.policy.predict(observations, deterministic=True)
+    assert ours.shape == theirs.shape == (64,) and np.array_equal(ours, theirs)
+    assert len(set(ours.tolist())) > 1  # a batch with more than one greedy action
+    with th.no_grad():
+        q_values = model.q_net(batch)
+    assert np.array_equal(ours, q_values.argmax(dim=1).numpy())
+
+
+def test_one_unbatched_observation_takes_sb3s_path() -> None:
+    model = exploring_model()
+    obs, _ = make_keydoor_prl_env().reset(seed=0)
+    action, _ = model.predict(obs, deterministic=True)
+    assert action.shape == () and action == model.policy.predict(obs, deterministic=True)[0]
+    broken = {key: value for key, value in obs.items() if key != "desired_goal"}
+    with pytest.raises(KeyError):  # SB3's path says what is missing
+        model.predict({key: value[None] for key, value in broken.items()}, deterministic=True)
