@@ -11,11 +11,10 @@ configuration runs ``--repeats`` times, interleaved, and the median is kept.
 per subgoal, 3-step returns, Double DQN targets, Polyak target updates; the shared
 settings below otherwise), ``prl-eps+nstep+ddqn`` the same with DQN's target copies;
 ``+polyak16`` averages about as fast (tau 0.02) at every fourth gradient step.
-``+fused`` gives Adam torch's fused kernel (``optimizer_kwargs={"fused": True}``, as
-prl_dqn.yml does, so ``prl-eps+nstep+ddqn+polyak+fused`` is its whole recipe): the same
-update to float rounding in a few calls instead of a dozen per weight tensor;
-``dqn-box+fused`` is plain DQN with it, so that the levers' own cost is measured apart
-from the optimizer's.
+``+fused`` gives Adam torch's fused kernel (``optimizer_kwargs={"fused": True}``, an
+opt-in of ``policy_kwargs``): the same update to float rounding in a few calls instead
+of a dozen per weight tensor; ``dqn-box+fused`` is plain DQN with it, so that the
+levers' own cost is measured apart from the optimizer's.
 ``+subproc2`` runs it on two envs in a ``SubprocVecEnv``, one process each, with two
 gradient steps per rollout so that updates per transition stay the same: it needs two
 free cores.

@@ -99,7 +99,7 @@ class Args:
     double_q: bool = False  # prl-eps: Double DQN targets (PRLDQN(double_q=True))
     target_update_interval: int = 2_000  # agent steps between two target-network updates
     tau: float = 1.0  # the target's update: 1 copies, < 1 is a Polyak average (DQN's tau)
-    fused_adam: bool = False  # Adam's fused kernel (prl_dqn.yml's): same update, less time
+    fused_adam: bool = False  # Adam's fused kernel: the same update to rounding, less time
     ppo_envs: int = 8  # ppo-rnd: envs of its rollouts (one process, as DQN's one env)
     rnd_coef: float = 1.0  # ppo-rnd: weight of the normalised novelty bonus
     keep_eval_models: bool = False  # save the model at every point of the curve, to replay dips

@@ -79,6 +79,14 @@ ROWS = [
         "--steps 1000000 --seeds S",
     ),
     (
+        "the same (decayed rate) with Adam's fused kernel (the same update to float rounding)",
+        "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+fusedadam_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        "--exploration-final-eps 0.01 --learning-rate lin_2e-4_1e-4_0.3 --fused-adam "
+        "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+fusedadam "
+        "--steps 1000000 --seeds S",
+    ),
+    (
         "the same (decayed rate) with a replay buffer of 500k transitions (200k above)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+buf500k_standard",
         f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "

@@ -114,13 +114,7 @@ def test_a_random_action_costs_no_forward_pass_as_in_dqn() -> None:
     obs, _ = env.reset(seed=0)
     batch = {key: value[None] for key, value in obs.items()}
     calls: list[int] = []
-    forward = model.policy.predict
-
-    def counted(*args, **kwargs):  # type: ignore[no-untyped-def]
-        calls.append(1)
-        return forward(*args, **kwargs)
-
-    model.policy.predict = counted  # type: ignore[method-assign]
+    model.q_net.register_forward_hook(lambda *_: calls.append(1))  # each forward pass
     for _ in range(20):  # ε = 1 before any attempt: every action is random
         assert model.predict(obs)[0].shape == ()
         assert model.predict(batch)[0].shape == (1,)

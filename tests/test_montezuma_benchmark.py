@@ -103,6 +103,7 @@ def test_the_documented_command_line_keeps_its_meaning_and_its_record_keys(
         "double_q": False,
         "target_update_interval": 2_000,
         "tau": 1.0,
+        "fused_adam": False,
         "keep_eval_models": False,
         "ppo_envs": 8,
         "rnd_coef": 1.0,
@@ -242,3 +243,17 @@ def test_a_montezuma_game_replays_with_the_same_detector_to_the_same_outcomes() 
     assert game.success_rate == 1.0 and game.subgoal_attempts  # a whole game, many attempts
     _, again = load_published(ROOT / "models" / "montezuma-prl-dqn", detector="ram")
     assert agreement.replay(again, 2, record.actions) == (record.events, len(record.actions))
+
+
+def test_fused_adam_gives_every_network_torchs_fused_kernel(montezuma: ModuleType) -> None:
+    """--fused-adam is an optimizer setting only: the same network, Adam's fused kernel."""
+    pytest.importorskip("ale_py")
+    from sb3_prl.run.script_args import parse_args
+
+    for flag, fused in (("", None), ("--fused-adam", True)):
+        args = parse_args(montezuma.Args, f"--methods prl-eps --steps 2000 {flag}".split())
+        env = montezuma.make_env("prl-eps", "standard", args)
+        model = montezuma.make_model("prl-eps", env, args, 0)
+        assert model.policy.net_arch == [256, 256]
+        assert model.policy.optimizer.defaults.get("fused") is fused
+        env.close()

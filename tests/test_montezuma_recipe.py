@@ -69,9 +69,9 @@ RECIPES = {
         "PRLDQN",
         "--methods prl-eps --protocols standard --timeout-terminates --n-steps 3 --gamma 0.95 "
         "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
-        "--learning-rate lin_2e-4_1e-4_0.3 --fused-adam "
-        "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+fusedadam "
-        "--steps 1000000 --seeds 0",
+        "--learning-rate lin_2e-4_1e-4_0.3 "
+        "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k --steps 1000000 "
+        "--seeds 0",
     ),
     "dqn": (
         "prl-dqn",

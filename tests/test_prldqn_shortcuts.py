@@ -50,15 +50,15 @@ def test_the_target_update_follows_replaced_networks(tmp_path: Path) -> None:
     model = polyak_run(PRLDQN, steps=100)
     model.save(tmp_path / "model.zip")
     loaded = PRLDQN.load(tmp_path / "model.zip", env=make_keydoor_prl_env())
-    assert loaded._weights is None  # the list is not saved
+    assert loaded._networks is None  # the list is not saved
     loaded.learn(100)
-    assert loaded._weights is not None
-    assert loaded._target_pairs()[0][0] is next(loaded.q_net.parameters())
+    assert loaded._networks is not None
+    assert loaded._listed().online_weights[0] is next(loaded.q_net.parameters())
     model.policy = loaded.policy
     model._create_aliases()  # as set_parameters or a new policy does: new networks
-    online, target = model._target_pairs()
-    assert online[0] is next(loaded.q_net.parameters())
-    assert target[0] is next(loaded.q_net_target.parameters())
+    networks = model._listed()
+    assert networks.online_weights[0] is next(loaded.q_net.parameters())
+    assert networks.target_weights[0] is next(loaded.q_net_target.parameters())
 
 
 class LinearExtractor(BaseFeaturesExtractor):

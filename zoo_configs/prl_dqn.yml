@@ -27,8 +27,7 @@ sb3_prl/MontezumaRevenge-PRL-v0:
   tau: 0.005                     # ...0.5% of the way: a Polyak average, not a copy
   exploration_fraction: 0.2
   exploration_final_eps: 0.01    # DQN's schedule, unused beside subgoal_exploration
-  # Adam's fused kernel: the same update to float rounding, in fewer calls (bench_throughput)
-  policy_kwargs: "dict(net_arch=[256, 256], optimizer_kwargs=dict(fused=True))"
+  policy_kwargs: "dict(net_arch=[256, 256])"
   replay_buffer_class: sb3_prl.learn.buffers.DictNStepReplayBuffer
   replay_buffer_kwargs: "dict(n_steps=3, gamma=0.95)"
   subgoal_exploration:

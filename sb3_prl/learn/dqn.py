@@ -68,7 +68,7 @@ class PRLDQN(DQN):
         if isinstance(subgoal_exploration, dict):
             subgoal_exploration = SubgoalExploration(**subgoal_exploration)
         self.subgoal_exploration = subgoal_exploration
-        self._weights: tuple[Any, Any, list[th.Tensor], list[th.Tensor]] | None = None
+        self._networks: _Networks | None = None  # see _listed
         super().__init__(*args, **kwargs)
         if subgoal_exploration is not None:
             space = self.observation_space
@@ -116,8 +116,9 @@ class PRLDQN(DQN):
         forward pass.
 
         SB3's ``predict`` deep-copies the Dict, copies and checks each key, and walks
-        every module to set eval mode, at every step: for the Montezuma PRL env that was
-        83 µs of a 36 µs forward pass, and the action is chosen at every step. Here the
+        every module to set eval mode, at every step: on the Montezuma PRL env it took
+        83 µs a call around a 36 µs forward pass (40 µs here), and with ε at its 1% floor
+        nearly every step calls it. Here the
         arrays go to tensors as they are, and eval mode is set only when it is not set
         yet. Anything else (one unbatched observation, images, a key missing) takes
         SB3's path, which also says what is wrong.
@@ -180,26 +181,29 @@ class PRLDQN(DQN):
         """
         self._n_calls += 1
         if self._n_calls % max(self.target_update_interval // self.n_envs, 1) == 0:
-            online, target = self._target_pairs()
-            _polyak_update(online, target, self.tau)
+            networks = self._listed()
+            _polyak_update(networks.online_weights, networks.target_weights, self.tau)
             _polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
         if self.subgoal_exploration is None:
             self.exploration_rate = self.exploration_schedule(self._current_progress_remaining)
         # else: set by predict, from the subgoals; DQN's schedule must not overwrite it
         self.logger.record("rollout/exploration_rate", self.exploration_rate)
 
-    def _target_pairs(self) -> tuple[list[th.Tensor], list[th.Tensor]]:
-        """The online and target weights, listed once: walking the modules every update
-        costs as much as the update itself. Listed again if either network is replaced."""
-        weights = self._weights
-        if weights is None or weights[0] is not self.q_net or weights[1] is not self.q_net_target:
-            online: list[th.Tensor] = list(self.q_net.parameters())
-            target: list[th.Tensor] = list(self.q_net_target.parameters())
-            weights = self._weights = (self.q_net, self.q_net_target, online, target)
-        return weights[2], weights[3]
+    def _listed(self) -> _Networks:
+        """The online and target networks' weights, listed once (walking the modules at
+        every update costs as much as the update itself), and listed again if either
+        network is replaced, as loading does."""
+        networks = self._networks
+        if (
+            networks is None
+            or networks.online is not self.q_net
+            or networks.target is not self.q_net_target
+        ):
+            networks = self._networks = _Networks(self.q_net, self.q_net_target)
+        return networks
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_weights"]
+        return [*super()._excluded_save_params(), "_networks"]
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         """SB3's DQN update; with ``double_q`` the bootstrap is Double DQN's."""
@@ -230,17 +234,31 @@ class PRLDQN(DQN):
         self.logger.record("train/loss", float(np.mean(losses)))
 
     def _next_values(self, next_obs: Any) -> tuple[th.Tensor, th.Tensor]:
-        """The online and the target network's values of the next observations.
-
-        A features extractor with no weights and no state (``CombinedExtractor`` and
-        ``FlattenExtractor`` on vector observations) gives both networks the same
-        features, so they are computed once; any other extractor runs in each network.
-        """
-        online, target = self.q_net, self.q_net_target
-        if _stateless(online.features_extractor) and _stateless(target.features_extractor):
+        """The online and the target network's values of the next observations; their
+        features computed once where both extractors are weightless (see _Networks)."""
+        networks = self._listed()
+        online, target = networks.online, networks.target
+        if networks.same_features:
             features = online.extract_features(next_obs, online.features_extractor)
             return online.q_net(features), target.q_net(features)
         return online(next_obs), target(next_obs)
+
+
+class _Networks:
+    """What PRLDQN's shortcuts read of its two Q-networks, found once.
+
+    ``same_features``: both features extractors hold no weights and no buffers
+    (``CombinedExtractor`` and ``FlattenExtractor`` on vector observations), so their
+    output depends on the observation alone and one pass serves both networks.
+    """
+
+    def __init__(self, online: Any, target: Any) -> None:
+        self.online, self.target = online, target
+        self.online_weights: list[th.Tensor] = list(online.parameters())
+        self.target_weights: list[th.Tensor] = list(target.parameters())
+        self.same_features = _stateless(online.features_extractor) and _stateless(
+            target.features_extractor
+        )
 
 
 def _polyak_update(params: list[th.Tensor], targets: list[th.Tensor], tau: float) -> None:
