@@ -79,6 +79,14 @@ ROWS = [
         "--steps 1000000 --seeds S",
     ),
     (
+        "the same, learning rate lin_2e-4_5e-5_0.5 (2e-4 down to 5e-5 by 500k, then 5e-5)",
+        "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to5e-5at500k_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        "--exploration-final-eps 0.01 --learning-rate lin_2e-4_5e-5_0.5 "
+        "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to5e-5at500k "
+        "--steps 1000000 --seeds S",
+    ),
+    (
         "the same (decayed rate) with Adam's fused kernel (the same update to float rounding)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+fusedadam_standard",
         f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
@@ -194,7 +202,7 @@ NOT_RUN = [
 @dataclass
 class Args:
     out_dir: str = str(RESULTS / "montezuma")  # where benchmarks/montezuma.py wrote the runs
-    seeds: str = comma_list("0,1,2,3,4", item=int)  # the seeds to look for
+    seeds: str = comma_list("0,1,2,3,4,5,6", item=int)  # the seeds to look for
 
 
 def _curve(path: Path) -> list[tuple[int, float]]:
