@@ -8,6 +8,7 @@ path (benchmarks/bench_throughput.py). These tests hold it to SB3's results to t
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import gymnasium as gym
@@ -21,22 +22,32 @@ from sb3_prl.envs.keydoor import make_keydoor_prl_env
 from sb3_prl.learn.dqn import PRLDQN
 
 
-def polyak_run(algo: type[DQN], steps: int = 400) -> DQN:
+def polyak_run(algo: type[DQN], steps: int = 400, extractor: type | None = None) -> DQN:
     model = algo(
         "MultiInputPolicy",
         make_keydoor_prl_env(),
         learning_starts=50,
         target_update_interval=1,  # a Polyak average after every step
         tau=0.05,
+        policy_kwargs={} if extractor is None else {"features_extractor_class": extractor},
         seed=0,
         device="cpu",
     )
     return model.learn(steps)
 
 
-def test_polyak_target_updates_are_sb3s_to_the_bit() -> None:
-    ours, theirs = polyak_run(PRLDQN), polyak_run(DQN)
-    pairs = list(zip(ours.q_net_target.parameters(), theirs.q_net_target.parameters(), strict=True))
+def weights_and_stats(model: DQN) -> list[th.Tensor]:
+    return [*model.q_net_target.parameters(), *model.q_net_target.buffers()]
+
+
+@pytest.mark.parametrize("extractor", [None, "BatchNormExtractor"])
+def test_polyak_target_updates_are_sb3s_to_the_bit(extractor: str | None) -> None:
+    """Weights, and batch norm's running statistics (copied at each update) too."""
+    kind = None if extractor is None else BatchNormExtractor
+    ours, theirs = polyak_run(PRLDQN, extractor=kind), polyak_run(DQN, extractor=kind)
+    if kind is not None:
+        assert ours.batch_norm_stats  # the statistics' update runs
+    pairs = list(zip(weights_and_stats(ours), weights_and_stats(theirs), strict=True))
     assert pairs and all(th.equal(mine, sb3) for mine, sb3 in pairs)
     # and the target did move away from its start and trail the online network
     online = list(ours.q_net.parameters())
@@ -61,6 +72,30 @@ def test_the_target_update_follows_replaced_networks(tmp_path: Path) -> None:
     assert networks.target_weights[0] is next(loaded.q_net_target.parameters())
 
 
+class BatchNormExtractor(BaseFeaturesExtractor):
+    """Batch norm's running statistics: buffers that SB3 copies into the target."""
+
+    def __init__(self, space: gym.spaces.Dict) -> None:
+        size = sum(gym.spaces.flatdim(sub) for sub in space.spaces.values())
+        super().__init__(space, features_dim=size)
+        self.norm = th.nn.BatchNorm1d(size)
+
+    def forward(self, obs: dict[str, th.Tensor]) -> th.Tensor:
+        return self.norm(th.cat([obs[key] for key in sorted(obs)], dim=1))
+
+
+class DropoutExtractor(BaseFeaturesExtractor):
+    """No weights, yet not the same in both networks: the target stays in eval mode."""
+
+    def __init__(self, space: gym.spaces.Dict) -> None:
+        size = sum(gym.spaces.flatdim(sub) for sub in space.spaces.values())
+        super().__init__(space, features_dim=size)
+        self.dropout = th.nn.Dropout(0.5)
+
+    def forward(self, obs: dict[str, th.Tensor]) -> th.Tensor:
+        return self.dropout(th.cat([obs[key] for key in sorted(obs)], dim=1))
+
+
 class LinearExtractor(BaseFeaturesExtractor):
     """A features extractor with weights: each network keeps its own."""
 
@@ -73,7 +108,7 @@ class LinearExtractor(BaseFeaturesExtractor):
         return self.linear(th.cat([obs[key] for key in sorted(obs)], dim=1))
 
 
-@pytest.mark.parametrize("extractor", [None, LinearExtractor])
+@pytest.mark.parametrize("extractor", [None, LinearExtractor, DropoutExtractor])
 def test_double_q_next_values_are_each_networks_own(extractor: type | None) -> None:
     policy_kwargs = {} if extractor is None else {"features_extractor_class": extractor}
     model = PRLDQN(
@@ -90,8 +125,11 @@ def test_double_q_next_values_are_each_networks_own(extractor: type | None) -> N
         for weight in model.q_net_target.parameters():
             weight.add_(th.randn_like(weight))
     batch = model.replay_buffer.sample(16)  # type: ignore[union-attr]
+    model.policy.set_training_mode(True)  # as in train(): the target stays in eval mode
     with th.no_grad():
+        th.manual_seed(1)  # a dropout draws the same masks in both runs
         online, target = model._next_values(batch.next_observations)
+        th.manual_seed(1)
         assert th.equal(online, model.q_net(batch.next_observations))
         assert th.equal(target, model.q_net_target(batch.next_observations))
 
@@ -111,6 +149,7 @@ def exploring_model() -> PRLDQN:
 def test_greedy_actions_are_the_policys_own() -> None:
     model = exploring_model()
     batch = model.replay_buffer.sample(64).observations  # type: ignore[union-attr]
+    assert isinstance(batch, dict)
     observations = {key: value.numpy() for key, value in batch.items()}
     model.policy.set_training_mode(True)  # as after a gradient step
     ours, _ = model.predict(observations, deterministic=True)
@@ -121,6 +160,22 @@ def test_greedy_actions_are_the_policys_own() -> None:
     with th.no_grad():
         q_values = model.q_net(batch)
     assert np.array_equal(ours, q_values.argmax(dim=1).numpy())
+
+
+def test_greedy_actions_of_any_array_and_after_any_mode_switch() -> None:
+    """Reversed, read-only arrays as SB3 takes them; eval mode on the network itself."""
+    model = exploring_model()
+    batch = model.replay_buffer.sample(8).observations  # type: ignore[union-attr]
+    assert isinstance(batch, dict)
+    reversed_ = {key: value.numpy()[::-1] for key, value in batch.items()}
+    for array in reversed_.values():
+        array.flags.writeable = False
+    expected, _ = model.policy.predict(reversed_, deterministic=True)
+    model.q_net.train()  # the network in train mode, the policy's own flag not
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # torch warns of read-only arrays it shares
+        ours, _ = model.predict(reversed_, deterministic=True)
+    assert not model.q_net.training and np.array_equal(ours, expected)
 
 
 def test_one_unbatched_observation_takes_sb3s_path() -> None:

@@ -18,6 +18,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3 import DQN
 from stable_baselines3.common.preprocessing import is_image_space
+from stable_baselines3.common.torch_layers import CombinedExtractor, FlattenExtractor
 from stable_baselines3.common.utils import ConstantSchedule, LinearSchedule
 from torch.nn import functional as F
 
@@ -120,13 +121,14 @@ class PRLDQN(DQN):
         83 µs a call around a 36 µs forward pass (40 µs here), and with ε at its 1% floor
         nearly every step calls it. Here the
         arrays go to tensors as they are, and eval mode is set only when it is not set
-        yet. Anything else (one unbatched observation, images, a key missing) takes
+        yet (on the policy or on the network). Anything else (one unbatched
+        observation, images, a key missing) takes
         SB3's path, which also says what is wrong.
         """
         tensors = self._batch_tensors(observation)
         if tensors is None:
             return self.policy.predict(observation, state, episode_start, True)
-        if self.policy.training:
+        if self.policy.training or self.q_net.training:
             self.policy.set_training_mode(False)
         with th.no_grad():
             q_values = self.q_net(tensors)
@@ -150,7 +152,8 @@ class PRLDQN(DQN):
                 or value.ndim != len(sub.shape) + 1
             ):
                 return None
-            tensors[key] = th.as_tensor(value, device=self.device)
+            # a copy, as SB3's: any strides, read-only arrays, no memory shared
+            tensors[key] = th.as_tensor(np.array(value), device=self.policy.device)
         return tensors
 
     def _update_info_buffer(
@@ -202,6 +205,10 @@ class PRLDQN(DQN):
             networks = self._networks = _Networks(self.q_net, self.q_net_target)
         return networks
 
+    def _create_aliases(self) -> None:
+        super()._create_aliases()
+        self._networks = None  # new networks: list their weights anew
+
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_networks"]
 
@@ -247,18 +254,18 @@ class PRLDQN(DQN):
 class _Networks:
     """What PRLDQN's shortcuts read of its two Q-networks, found once.
 
-    ``same_features``: both features extractors hold no weights and no buffers
-    (``CombinedExtractor`` and ``FlattenExtractor`` on vector observations), so their
-    output depends on the observation alone and one pass serves both networks.
+    ``same_features``: both features extractors are made only of SB3's and torch's
+    pure reshaping modules (``CombinedExtractor`` and ``FlattenExtractor`` on vector
+    observations), so their output depends on the observation alone and one pass
+    serves both networks. Having no weights is not enough: the target network stays in
+    eval mode while the online one trains, so a ``Dropout`` would differ.
     """
 
     def __init__(self, online: Any, target: Any) -> None:
         self.online, self.target = online, target
         self.online_weights: list[th.Tensor] = list(online.parameters())
         self.target_weights: list[th.Tensor] = list(target.parameters())
-        self.same_features = _stateless(online.features_extractor) and _stateless(
-            target.features_extractor
-        )
+        self.same_features = _pure(online.features_extractor) and _pure(target.features_extractor)
 
 
 def _polyak_update(params: list[th.Tensor], targets: list[th.Tensor], tau: float) -> None:
@@ -268,14 +275,24 @@ def _polyak_update(params: list[th.Tensor], targets: list[th.Tensor], tau: float
         raise ValueError(f"{len(params)} tensors to average into {len(targets)}")
     if not targets:
         return
-    with th.no_grad():
-        th._foreach_mul_(targets, 1 - tau)
-        th._foreach_add_(targets, params, alpha=tau)
+    with th.no_grad():  # on .data, as SB3: no version bump, no autograd bookkeeping
+        data = [target.data for target in targets]
+        th._foreach_mul_(data, 1 - tau)
+        th._foreach_add_(data, [param.data for param in params], alpha=tau)
 
 
-def _stateless(module: th.nn.Module) -> bool:
-    """No weights and no buffers: its output depends on its input alone."""
-    return next(module.parameters(), None) is None and next(module.buffers(), None) is None
+_PURE_MODULES = (
+    CombinedExtractor,
+    FlattenExtractor,
+    th.nn.ModuleDict,
+    th.nn.Flatten,
+    th.nn.Identity,
+)
+
+
+def _pure(module: th.nn.Module) -> bool:
+    """Made only of modules whose output is their input reshaped, in any mode."""
+    return all(type(part) in _PURE_MODULES for part in module.modules())
 
 
 _DQN_DEFAULT_RATE = inspect.signature(DQN.__init__).parameters["learning_rate"].default
