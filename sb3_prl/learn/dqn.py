@@ -4,7 +4,9 @@ Stock ``DQN`` trains on a PRL env unchanged; this subclass only replaces its one
 ε schedule by :class:`~sb3_prl.learn.exploration.SubgoalExploration` when asked to, and
 its max-over-target bootstrap by Double DQN's (van Hasselt et al. 2016) when asked to,
 and its constant learning rate by a decay to a floor when asked to. Everything else
-(buffers, save/load, callbacks) is SB3's own.
+(buffers, save/load, callbacks) is SB3's own. Three per-step paths (the Polyak target
+update, Double DQN's next values, greedy actions) make fewer tensor calls than SB3's
+general ones, with SB3's numbers (tests/test_prldqn_shortcuts.py).
 """
 
 from __future__ import annotations
@@ -116,14 +118,13 @@ class PRLDQN(DQN):
         ``policy.predict(..., deterministic=True)`` gives them, with less around the
         forward pass.
 
-        SB3's ``predict`` deep-copies the Dict, copies and checks each key, and walks
-        every module to set eval mode, at every step: on the Montezuma PRL env it took
-        83 µs a call around a 36 µs forward pass (40 µs here), and with ε at its 1% floor
-        nearly every step calls it. Here the
-        arrays go to tensors as they are, and eval mode is set only when it is not set
-        yet (on the policy or on the network). Anything else (one unbatched
-        observation, images, a key missing) takes
-        SB3's path, which also says what is wrong.
+        SB3's ``predict`` deep-copies the Dict, checks each key and walks every module
+        to set eval mode, at every step: on the Montezuma PRL env it took 83 µs a call
+        around a 36 µs forward pass (40 µs here), and with ε at its 1% floor nearly
+        every step calls it. Here each array is copied once into a tensor, and eval mode
+        is set only when the policy or its network is not in it yet. Anything else (one
+        unbatched observation, images, a key missing) takes SB3's path, which also says
+        what is wrong.
         """
         tensors = self._batch_tensors(observation)
         if tensors is None:
@@ -242,7 +243,7 @@ class PRLDQN(DQN):
 
     def _next_values(self, next_obs: Any) -> tuple[th.Tensor, th.Tensor]:
         """The online and the target network's values of the next observations; their
-        features computed once where both extractors are weightless (see _Networks)."""
+        features computed once where both extractors only reshape (see _Networks)."""
         networks = self._listed()
         online, target = networks.online, networks.target
         if networks.same_features:
