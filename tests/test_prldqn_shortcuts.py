@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import warnings
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -186,3 +187,73 @@ def test_one_unbatched_observation_takes_sb3s_path() -> None:
     broken = {key: value for key, value in obs.items() if key != "desired_goal"}
     with pytest.raises(KeyError):  # SB3's path says what is missing
         model.predict({key: value[None] for key, value in broken.items()}, deterministic=True)
+
+
+def module_flags(model: DQN) -> list[bool]:
+    return [module.training for module in model.policy.modules()]
+
+
+@pytest.mark.parametrize("mode", [True, False])
+def test_training_mode_sets_the_flags_sb3s_call_sets(mode: bool) -> None:
+    """From any mixture of flags: the online network's modules and the policy's own
+    flag, not the target network's (which SB3 leaves in eval mode)."""
+    model = exploring_model()
+    modules = list(model.policy.modules())
+    start = [index % 3 == 0 for index in range(len(modules))]  # mixed, target's included
+
+    def flags_after(switch: Any) -> list[bool]:
+        for module, flag in zip(modules, start, strict=True):
+            module.training = flag
+        switch(mode)
+        return module_flags(model)
+
+    assert model._listed().modes is not None  # the listed path, not SB3's call
+    theirs = flags_after(model.policy.set_training_mode)
+    ours = flags_after(model._set_training_mode)
+    assert ours == theirs and ours != start
+    assert {module.training for module in model.q_net.modules()} == {mode}
+
+
+class CountingExtractor(BaseFeaturesExtractor):
+    """A module with its own ``train``: it must run at each mode switch."""
+
+    switches = 0
+
+    def __init__(self, space: gym.spaces.Dict) -> None:
+        size = sum(gym.spaces.flatdim(sub) for sub in space.spaces.values())
+        super().__init__(space, features_dim=size)
+
+    def forward(self, obs: dict[str, th.Tensor]) -> th.Tensor:
+        return th.cat([obs[key] for key in sorted(obs)], dim=1)
+
+    def train(self, mode: bool = True) -> CountingExtractor:
+        CountingExtractor.switches += 1
+        return super().train(mode)
+
+
+def test_a_module_with_its_own_train_gets_sb3s_call() -> None:
+    model = PRLDQN(
+        "MultiInputPolicy",
+        make_keydoor_prl_env(),
+        double_q=True,
+        learning_starts=0,
+        policy_kwargs={"features_extractor_class": CountingExtractor},
+        seed=0,
+        device="cpu",
+    )
+    assert model._listed().modes is None
+    before = CountingExtractor.switches
+    model._set_training_mode(False)
+    assert CountingExtractor.switches == before + 1 and not model.q_net.training
+
+
+def test_the_clipped_weights_are_the_policys_and_follow_a_new_policy(tmp_path: Path) -> None:
+    model = PRLDQN("MultiInputPolicy", make_keydoor_prl_env(), double_q=True, seed=0)
+    listed = model._listed().policy_weights
+    assert [id(w) for w in listed] == [id(w) for w in model.policy.parameters()]
+    model.save(tmp_path / "model.zip")
+    loaded = PRLDQN.load(tmp_path / "model.zip", env=make_keydoor_prl_env())
+    model.policy = loaded.policy  # a new policy, its networks not yet aliased
+    assert [id(w) for w in model._listed().policy_weights] == [
+        id(w) for w in loaded.policy.parameters()
+    ]

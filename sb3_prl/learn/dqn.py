@@ -19,9 +19,11 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3 import DQN
+from stable_baselines3.common.policies import BaseModel
 from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.torch_layers import CombinedExtractor, FlattenExtractor
 from stable_baselines3.common.utils import ConstantSchedule, LinearSchedule
+from stable_baselines3.dqn.policies import DQNPolicy
 from torch.nn import functional as F
 
 from sb3_prl.common import contract as keys
@@ -122,15 +124,14 @@ class PRLDQN(DQN):
         to set eval mode, at every step: on the Montezuma PRL env it took 83 µs a call
         around a 36 µs forward pass (40 µs here), and with ε at its 1% floor nearly
         every step calls it. Here each array is copied once into a tensor, and eval mode
-        is set only when the policy or its network is not in it yet. Anything else (one
+        is set through the modules listed once (:meth:`_set_training_mode`). Anything else (one
         unbatched observation, images, a key missing) takes SB3's path, which also says
         what is wrong.
         """
         tensors = self._batch_tensors(observation)
         if tensors is None:
             return self.policy.predict(observation, state, episode_start, True)
-        if self.policy.training or self.q_net.training:
-            self.policy.set_training_mode(False)
+        self._set_training_mode(False)
         with th.no_grad():
             q_values = self.q_net(tensors)
         return q_values.argmax(dim=1).cpu().numpy(), state
@@ -200,11 +201,27 @@ class PRLDQN(DQN):
         networks = self._networks
         if (
             networks is None
+            or networks.policy is not self.policy
             or networks.online is not self.q_net
             or networks.target is not self.q_net_target
         ):
-            networks = self._networks = _Networks(self.q_net, self.q_net_target)
+            networks = self._networks = _Networks(self.policy, self.q_net, self.q_net_target)
         return networks
+
+    def _set_training_mode(self, mode: bool) -> None:
+        """``policy.set_training_mode(mode)``: the same flags, set on the modules listed
+        once. SB3's walks the network's modules recursively at each call, 23 µs, and
+        the policy switches mode twice per gradient step (train, then predict's eval).
+        A module with its own ``train`` (or a policy or network with its own
+        ``set_training_mode``) takes SB3's call, which runs it."""
+        modules = self._listed().modes
+        if modules is None:
+            self.policy.set_training_mode(mode)
+            return
+        for module in modules:
+            # what nn.Module.train sets: "training" is never a parameter, buffer or
+            # submodule, so Module.__setattr__ would write the instance dict too
+            module.__dict__["training"] = mode
 
     def _create_aliases(self) -> None:
         super()._create_aliases()
@@ -218,8 +235,9 @@ class PRLDQN(DQN):
         if not self.double_q:
             super().train(gradient_steps, batch_size)
             return
-        self.policy.set_training_mode(True)
+        self._set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
+        weights = self._listed().policy_weights  # policy.parameters(), listed once
         losses = []
         for _ in range(gradient_steps):
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
@@ -235,7 +253,7 @@ class PRLDQN(DQN):
             losses.append(loss.item())
             self.policy.optimizer.zero_grad()
             loss.backward()
-            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            th.nn.utils.clip_grad_norm_(weights, self.max_grad_norm)
             self.policy.optimizer.step()
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
@@ -260,13 +278,26 @@ class _Networks:
     observations), so their output depends on the observation alone and one pass
     serves both networks. Having no weights is not enough: the target network stays in
     eval mode while the online one trains, so a ``Dropout`` would differ.
+
+
+    ``modes``: the modules whose ``training`` flag ``policy.set_training_mode`` sets
+    (SB3's DQN policy's sets the online network's, recursively, then its own), or None
+    where one of them has its own ``train`` or ``set_training_mode`` to run.
     """
 
-    def __init__(self, online: Any, target: Any) -> None:
-        self.online, self.target = online, target
+    def __init__(self, policy: Any, online: Any, target: Any) -> None:
+        self.policy, self.online, self.target = policy, online, target
+        self.policy_weights: list[th.Tensor] = list(policy.parameters())
         self.online_weights: list[th.Tensor] = list(online.parameters())
         self.target_weights: list[th.Tensor] = list(target.parameters())
         self.same_features = _pure(online.features_extractor) and _pure(target.features_extractor)
+        modules = [*online.modules(), policy]
+        plain = (
+            type(policy).set_training_mode is DQNPolicy.set_training_mode
+            and type(online).set_training_mode is BaseModel.set_training_mode
+            and all(type(module).train is th.nn.Module.train for module in modules)
+        )
+        self.modes: list[th.nn.Module] | None = modules if plain else None
 
 
 def _polyak_update(params: list[th.Tensor], targets: list[th.Tensor], tau: float) -> None:
