@@ -11,6 +11,7 @@ import pytest
 from sb3_prl.detectors import (
     ColourObject,
     Flag,
+    Landing,
     PixelDetector,
     PixelToRam,
     PlaceTracker,
@@ -403,6 +404,43 @@ def test_a_floor_risen_through_between_two_frames_is_reached() -> None:
     beside = climber({"(at top)": 16})  # a path that passes beside the floor's end
     beside.atoms(square(blank(), 40, 113, RED))
     assert beside.atoms(square(blank(), 52, 101, RED)) == []
+
+
+def faller(fall_onto: Mapping[str, Landing]) -> PixelDetector:
+    """The same floor (y 90..93) over the ladder, with a hole in it or not (Landing)."""
+    return PixelDetector(
+        {"player": ColourObject(RED, to_ram=TO_RAM)},
+        regions=[Region("(at ladder)", (0, 60, 40, 80)), Region("(at top)", (0, 90, 40, 93))],
+        fall_onto=fall_onto,
+    )
+
+
+def fell(detector: PixelDetector, col: int = 20) -> list[str]:
+    """The atoms after a fall at ``col`` from y 97.5 to 85.5, through the floor, a step."""
+    detector.atoms(square(blank(), col, 101, RED))
+    return detector.atoms(square(blank(), col, 113, RED))
+
+
+def test_a_fall_through_a_solid_floor_between_two_frames_lands_on_it() -> None:
+    """A jump lands on the floor and goes straight on down the ladder: the screen shows
+    it above the floor and then below it. Where the floor is solid that is a landing;
+    into a hole, past the floor's end or faster than the bound it is a fall on through."""
+    assert fell(faller({"(at top)": Landing(16, ((10, 30),))})) == ["(at top)"]  # x 21.5
+    assert fell(faller({"(at top)": Landing(16, ((0, 15), (28, 40)))})) == []  # the hole
+    assert fell(faller({"(at top)": Landing(10, ((10, 30),))})) == []  # fell 12
+    assert fell(faller({"(at top)": Landing(16, ((10, 30),))}), col=36) == []  # x 37.5
+    assert fell(faller({})) == []  # only the regions named
+    rising = faller({"(at top)": Landing(16, ((10, 30),))})  # a rise is not a fall
+    rising.atoms(square(blank(), 20, 113, RED))
+    assert rising.atoms(square(blank(), 20, 101, RED)) == []
+
+
+@pytest.mark.parametrize(("max_drop", "spans"), [(0, ((1, 2),)), (5, ()), (5, ((3, 1),))], ids=str)
+def test_a_landing_without_a_drop_or_a_solid_span_is_refused(
+    max_drop: float, spans: tuple[tuple[float, float], ...]
+) -> None:
+    with pytest.raises(ValueError, match="Landing needs max_drop > 0 and spans"):
+        Landing(max_drop, spans)
 
 
 def test_a_rise_is_measured_between_positions_as_found_and_survives_a_snapshot() -> None:

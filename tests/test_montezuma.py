@@ -550,21 +550,35 @@ def test_the_screen_shows_a_door_open_on_the_step_the_key_opens_it() -> None:
     assert pixels == ram
 
 
-def test_both_detectors_see_the_same_places_in_order_where_a_climb_ends_in_a_jump() -> None:
-    """In this greedy game the player climbs off the right ladder and jumps on the next
-    step: the RAM reads the floor at the ladder's top for one step, the screen (a frame
-    late) shows the player below it and then above it. Rising through the floor counts
-    as reaching it, so the pixel atoms visit the same places in the same order."""
-    game, env, ram_atoms, pixel_atoms = recorded_game("montezuma_ladder_game.json")
+CLIMB_THEN_JUMP = ["(at right-ladder-bottom)", "(at right-ladder-top)", "(at rope)"]
+JUMP_THEN_CLIMB = ["(at rope)", "(at right-ladder-top)", "(at right-ladder-bottom)"]
+
+
+@pytest.mark.parametrize(
+    ("name", "passage"),
+    [
+        ("montezuma_ladder_game.json", CLIMB_THEN_JUMP),
+        ("montezuma_fall_game.json", JUMP_THEN_CLIMB),
+    ],
+)
+def test_both_detectors_see_the_same_places_in_order_where_a_floor_is_passed_in_a_step(
+    name: str, passage: list[str]
+) -> None:
+    """Two greedy games where the player is on the right ladder's top for one step only.
+    In one it climbs off the ladder and jumps at once; in the other a jump from the rope
+    lands there and goes straight on down the ladder. Either way the RAM reads the floor
+    for that step and the screen (a frame late) shows the player on either side of it,
+    never on it. A rise through the floor, or a fall onto its solid part, counts as
+    reaching it, so the pixel atoms visit the same places in the same order."""
+    game, env, ram_atoms, pixel_atoms = recorded_game(name)
     routes: dict[str, list[str]] = {"ram": [], "pixels": []}
     for action in [*game["actions"], 0]:  # the screen shows the open door a step late
         env.step(action)
-        for name, atoms in (("ram", ram_atoms), ("pixels", pixel_atoms)):
+        for detector, atoms in (("ram", ram_atoms), ("pixels", pixel_atoms)):
             place = next((a for a in atoms(env, None, {}) if a.startswith("(at ")), None)
-            if place is not None and place not in routes[name][-1:]:
-                routes[name].append(place)
+            if place is not None and place not in routes[detector][-1:]:
+                routes[detector].append(place)
     env.close()
-    climb = ["(at right-ladder-bottom)", "(at right-ladder-top)", "(at rope)"]
     route = routes["ram"]
-    assert any(route[i : i + 3] == climb for i in range(len(route)))
+    assert any(route[i : i + 3] == passage for i in range(len(route)))
     assert routes["pixels"] == route

@@ -74,6 +74,31 @@ class ColourObject:
     margin: int = 2
 
 
+@dataclass(frozen=True)
+class Landing:
+    """Where a fall through a floor's rectangle between two frames lands on it.
+
+    :param max_drop: the most (RAM units) the object may fall between the two positions
+        found and still have landed: a faster fall went on through.
+    :param spans: the x ranges (inclusive, RAM units) where the floor is solid. Where
+        the path crosses the floor outside every span (past its ends, into a ladder's
+        hole) it fell on through, and no place is reached.
+    """
+
+    max_drop: float
+    spans: tuple[tuple[float, float], ...]
+
+    def __post_init__(self) -> None:
+        if self.max_drop <= 0 or not self.spans or any(a > b for a, b in self.spans):
+            raise ValueError(
+                f"a Landing needs max_drop > 0 and spans of (x0, x1) with x0 <= x1, got "
+                f"max_drop={self.max_drop!r}, spans={self.spans!r}"
+            )
+
+    def lands(self, x: float, drop: float) -> bool:
+        return drop <= self.max_drop and any(a <= x <= b for a, b in self.spans)
+
+
 class PixelDetector:
     """Map an RGB frame to object positions (RAM coordinates) and atoms.
 
@@ -102,6 +127,11 @@ class PixelDetector:
         player standing there while the RAM does for one step, and the arrival would be
         lost. Name only the regions where the RAM does see such an arrival, or the two
         detectors part.
+    :param fall_onto: region atom -> :class:`Landing`: the same for a fall. A jump that
+        lands on a floor and goes straight on down a ladder is on the floor in the RAM
+        for one step, and on the screen, a frame late, above it and then below it.
+        Counted only where the floor is solid (``Landing.spans``): a fall into a
+        ladder's hole or past a floor's end crosses it too, and the RAM never reads it.
 
     >>> detector = PixelDetector(
     ...     {"player": ColourObject((200, 72, 72))},
@@ -127,14 +157,17 @@ class PixelDetector:
         lead: float = 0.0,
         max_lead_step: float = 12.0,
         rise_through: Mapping[str, float] | None = None,
+        fall_onto: Mapping[str, Landing] | None = None,
     ) -> None:
         self.frame_shape = tuple(frame_shape)
         self.lead, self.max_lead_step = float(lead), float(max_lead_step)
         self.rise_through = {atom: float(rise) for atom, rise in (rise_through or {}).items()}
+        self.fall_onto = dict(fall_onto or {})
         self._previous: dict[str, Position | None] = {}  # found last frame, before the lead
         self.positions: dict[str, Position | None] = {}
         """The positions of the last :meth:`atoms` call, lead included; where an object rose
-        through a region (``rise_through``) the regions saw it at the crossing instead."""
+        or fell through a region (``rise_through``, ``fall_onto``) the regions saw it at
+        the crossing instead."""
         height, width = self.frame_shape[:2]
         self._objects: list[
             tuple[str, slice, slice, int, int, np.ndarray, np.ndarray, ColourObject]
@@ -220,7 +253,8 @@ class PixelDetector:
         """Place atoms (sticky) followed by the presence atoms that hold."""
         found = self.find(frame)
         positions = self._led(found) if self.lead else found
-        placed = self._risen(found, positions) if self.rise_through else positions
+        crossing = self.rise_through or self.fall_onto
+        placed = self._crossed(found, positions) if crossing else positions
         self._previous, self.positions = found, positions
         seen = {name: int(position is not None) for name, position in positions.items()}
         atoms = self.places.update(placed, seen)
@@ -250,11 +284,12 @@ class PixelDetector:
             led[name] = ahead
         return led
 
-    def _risen(
+    def _crossed(
         self, found: dict[str, Position | None], positions: dict[str, Position | None]
     ) -> dict[str, Position | None]:
-        """``positions``, with each object that rose through a region of ``rise_through``
-        since the last frame (as found, lead aside) put where its path crossed it."""
+        """``positions``, with each object that rose through a region of ``rise_through``,
+        or fell onto one of ``fall_onto``, since the last frame (as found, lead aside) put
+        where its path crossed it."""
         placed = dict(positions)
         for name, position in positions.items():
             now, before = found.get(name), self._previous.get(name)  # in snapshots too
@@ -262,9 +297,14 @@ class PixelDetector:
                 continue
             if self.places.region_of(name, position) is not None:
                 continue
-            crossed = self.places.risen_through(name, before, now, self.rise_through)
-            if crossed is not None and now[1] - before[1] <= self.rise_through[crossed[0]]:
-                placed[name] = crossed[1]
+            rise = now[1] - before[1]
+            risen = self.places.risen_through(name, before, now, self.rise_through)
+            if risen is not None and rise <= self.rise_through[risen[0]]:
+                placed[name] = risen[1]
+                continue
+            fallen = self.places.fallen_through(name, before, now, self.fall_onto)
+            if fallen is not None and self.fall_onto[fallen[0]].lands(fallen[1][0], -rise):
+                placed[name] = fallen[1]
         return placed
 
     def reset(self) -> None:

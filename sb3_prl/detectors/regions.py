@@ -134,9 +134,22 @@ class PlaceTracker:
         """The first rectangle of ``obj`` among ``atoms`` that the segment from ``start`` to
         ``end`` rose through whole (y increasing: from below its y0 to above its y1), and
         the segment's point at its middle height; None if none. Geometry only."""
+        return self._crossed(obj, start, end, atoms, rising=True)
+
+    def fallen_through(
+        self, obj: str, start: Position, end: Position, atoms: Collection[str]
+    ) -> tuple[str, Position] | None:
+        """As :meth:`risen_through`, for a segment that fell through a rectangle whole (y
+        decreasing: from above its y1 to below its y0)."""
+        return self._crossed(obj, start, end, atoms, rising=False)
+
+    def _crossed(
+        self, obj: str, start: Position, end: Position, atoms: Collection[str], rising: bool
+    ) -> tuple[str, Position] | None:
         (xa, ya), (xb, yb) = start, end
         for x0, y0, x1, y1, atom, _ in self._by_obj.get(obj, ()):
-            if atom in atoms and ya < y0 and yb > y1:
+            through = ya < y0 and yb > y1 if rising else ya > y1 and yb < y0
+            if atom in atoms and through:
                 y = (y0 + y1) / 2
                 x = xa + (xb - xa) * (y - ya) / (yb - ya)
                 if x0 <= x <= x1:

@@ -35,7 +35,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import DtypeObservation
 
-from sb3_prl.detectors import ColourObject, Flag, PixelDetector, PixelToRam, RamDetector, Region
+from sb3_prl.detectors import (
+    ColourObject,
+    Flag,
+    Landing,
+    PixelDetector,
+    PixelToRam,
+    RamDetector,
+    Region,
+)
 from sb3_prl.detectors.regions import Rect
 
 ENV_ID = "ALE/MontezumaRevenge-v5"
@@ -145,6 +153,17 @@ the most it rises in that step: off the side ladders' tops the RAM reads the flo
 higher); a respawn moves the player 44 or more. Not the start platform: off the middle
 ladder the RAM itself goes from y 231 to 241 in one step and never reads the platform
 (counted over random play), so the screen must not either."""
+FALL_ONTO: dict[str, Landing] = {
+    "(at right-ladder-top)": Landing(16.0, ((122.0, 129.5), (139.0, 148.0))),
+    "(at left-ladder-top)": Landing(16.0, ((8.0, 16.5), (26.0, 36.0))),
+}
+"""The same floors for a jump that lands on one and goes straight on down its ladder:
+the RAM reads the floor for one step (y 194 at x 128, from the rope), the screen shows
+the player 3 units above it, then 11 below (a crossing at x 128.9). Only where the
+floor is solid: over random play (seeds 0-4, 20k steps each) every path that crossed a
+side ladder's top between two frames did so at x 129.8-136.5 (a fall into the right
+ladder's hole: the RAM goes from y 195 to 181 and never reads the floor) or within 4
+units of a floor's end, or past it (a fall off it), and none in these spans."""
 KEY_YELLOW = (232, 204, 99)  # the key, the doors, the rope and the key in the inventory
 PLAYER_RED = (200, 72, 72)  # the player's sprite and the hats of the lives in the HUD
 PIXEL_OBJECTS: dict[str, ColourObject] = {
@@ -213,6 +232,7 @@ def make_pixel_detector() -> PixelDetector:
         presence=PIXEL_PRESENCE,
         lead=0.25,  # frameskip 4: see PixelDetector
         rise_through=RISE_THROUGH,
+        fall_onto=FALL_ONTO,
     )
 
 
