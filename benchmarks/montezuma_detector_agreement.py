@@ -63,6 +63,9 @@ class Args:
     model: str = ""
     """A published model folder: its greedy games instead of random play."""
     games: int = 20  # --model: greedy games, seeded 0 .. games - 1
+    out: str = ""
+    """The JSON record (default: benchmarks/results/montezuma_detector_agreement.json, or
+    montezuma_detector_agreement_greedy.json with --model)."""
 
 
 def play(seed: int, args: Args) -> dict:
@@ -374,7 +377,7 @@ def main_model(args: Args) -> None:
         "seconds": time.perf_counter() - start,
         **result,
     }
-    out = RESULTS / "montezuma_detector_agreement_greedy.json"
+    out = Path(args.out or RESULTS / "montezuma_detector_agreement_greedy.json")
     out.write_text(json.dumps(record, indent=2) + "\n")
     print(f"wrote {out}")
 
@@ -422,7 +425,7 @@ def main(args: Args) -> None:
         "seconds": time.perf_counter() - start,
         "results": rows,
     }
-    out = RESULTS / "montezuma_detector_agreement.json"
+    out = Path(args.out or RESULTS / "montezuma_detector_agreement.json")
     out.write_text(json.dumps(record, indent=2) + "\n")
     print(f"wrote {out}")
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import doctest
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import pytest
@@ -435,12 +436,23 @@ def test_a_fall_through_a_solid_floor_between_two_frames_lands_on_it() -> None:
     assert rising.atoms(square(blank(), 20, 101, RED)) == []
 
 
-@pytest.mark.parametrize(("max_drop", "spans"), [(0, ((1, 2),)), (5, ()), (5, ((3, 1),))], ids=str)
-def test_a_landing_without_a_drop_or_a_solid_span_is_refused(
-    max_drop: float, spans: tuple[tuple[float, float], ...]
-) -> None:
-    with pytest.raises(ValueError, match="Landing needs max_drop > 0 and spans"):
+@pytest.mark.parametrize(
+    ("max_drop", "spans"),
+    [(0, ((1, 2),)), (float("nan"), ((1, 2),)), (5, ()), (5, ((3, 1),)), (5, (10, 30))],
+    ids=str,
+)
+def test_a_landing_without_a_drop_or_a_solid_span_is_refused(max_drop: float, spans: Any) -> None:
+    with pytest.raises(ValueError, match="Landing needs a finite max_drop > 0 and spans"):
         Landing(max_drop, spans)
+
+
+def test_a_crossing_must_name_a_region_and_a_fall_a_landing() -> None:
+    with pytest.raises(ValueError, match=r"fall_onto names no region: \['\(at tpo\)'\]"):
+        faller({"(at tpo)": Landing(16, ((10, 30),))})
+    with pytest.raises(ValueError, match="rise_through names no region"):
+        climber({"(at tpo)": 16})
+    with pytest.raises(ValueError, match=r"a Landing for each region, not for \['\(at top\)'\]"):
+        faller({"(at top)": 16})  # type: ignore[dict-item]
 
 
 def test_a_rise_is_measured_between_positions_as_found_and_survives_a_snapshot() -> None:

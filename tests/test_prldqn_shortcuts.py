@@ -257,3 +257,30 @@ def test_the_clipped_weights_are_the_policys_and_follow_a_new_policy(tmp_path: P
     assert [id(w) for w in model._listed().policy_weights] == [
         id(w) for w in loaded.policy.parameters()
     ]
+
+
+class ScriptedDropoutExtractor(BaseFeaturesExtractor):
+    """A TorchScript module keeps its mode on its C++ side, not in the instance dict."""
+
+    def __init__(self, space: gym.spaces.Dict) -> None:
+        size = sum(gym.spaces.flatdim(sub) for sub in space.spaces.values())
+        super().__init__(space, features_dim=size)
+        self.dropout = th.jit.script(th.nn.Dropout(0.5))
+
+    def forward(self, obs: dict[str, th.Tensor]) -> th.Tensor:
+        return self.dropout(th.cat([obs[key] for key in sorted(obs)], dim=1))
+
+
+@pytest.mark.filterwarnings("ignore:`torch.jit.script` is deprecated")
+def test_a_scripted_module_is_switched_by_its_own_train() -> None:
+    model = PRLDQN(
+        "MultiInputPolicy",
+        make_keydoor_prl_env(),
+        policy_kwargs={"features_extractor_class": ScriptedDropoutExtractor},
+        seed=0,
+        device="cpu",
+    )
+    assert model._listed().modes is None
+    model._set_training_mode(False)
+    features = th.ones(1, model.q_net.features_extractor.features_dim)
+    assert th.equal(model.q_net.features_extractor.dropout(features), features)  # eval: no drop

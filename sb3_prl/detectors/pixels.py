@@ -12,6 +12,7 @@ screen) or to show that the symbolic layer does not depend on privileged state.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -89,10 +90,13 @@ class Landing:
     spans: tuple[tuple[float, float], ...]
 
     def __post_init__(self) -> None:
-        if self.max_drop <= 0 or not self.spans or any(a > b for a, b in self.spans):
+        spans_ok = bool(self.spans) and all(
+            isinstance(span, tuple) and len(span) == 2 and span[0] <= span[1] for span in self.spans
+        )
+        if not (self.max_drop > 0 and math.isfinite(self.max_drop)) or not spans_ok:
             raise ValueError(
-                f"a Landing needs max_drop > 0 and spans of (x0, x1) with x0 <= x1, got "
-                f"max_drop={self.max_drop!r}, spans={self.spans!r}"
+                f"a Landing needs a finite max_drop > 0 and spans of (x0, x1) with "
+                f"x0 <= x1, got max_drop={self.max_drop!r}, spans={self.spans!r}"
             )
 
     def lands(self, x: float, drop: float) -> bool:
@@ -132,6 +136,7 @@ class PixelDetector:
         for one step, and on the screen, a frame late, above it and then below it.
         Counted only where the floor is solid (``Landing.spans``): a fall into a
         ladder's hole or past a floor's end crosses it too, and the RAM never reads it.
+        Where one step crosses several regions, the first in the table decides.
 
     >>> detector = PixelDetector(
     ...     {"player": ColourObject((200, 72, 72))},
@@ -202,6 +207,15 @@ class PixelDetector:
             self._presence.append((atom, obj, bool(seen)))
         bounds = {name: spec.to_ram.bounds(self.frame_shape) for name, spec in objects.items()}
         self.places = PlaceTracker(regions, bounds, known_values=objects, sticky=sticky)
+        for option, table in (("rise_through", self.rise_through), ("fall_onto", self.fall_onto)):
+            unknown = sorted(set(table) - set(self.places.atoms))
+            if unknown:
+                raise ValueError(f"{option} names no region: {unknown}")
+        wrong = sorted(
+            atom for atom, landing in self.fall_onto.items() if not isinstance(landing, Landing)
+        )
+        if wrong:
+            raise ValueError(f"fall_onto needs a Landing for each region, not for {wrong}")
 
     def find(self, frame: np.ndarray) -> dict[str, Position | None]:
         """Object name -> (x, y) in RAM coordinates of its bounding-box centre, or None."""

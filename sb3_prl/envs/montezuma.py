@@ -154,8 +154,8 @@ higher); a respawn moves the player 44 or more. Not the start platform: off the 
 ladder the RAM itself goes from y 231 to 241 in one step and never reads the platform
 (counted over random play), so the screen must not either."""
 FALL_ONTO: dict[str, Landing] = {
-    "(at right-ladder-top)": Landing(16.0, ((122.0, 129.5), (139.0, 148.0))),
-    "(at left-ladder-top)": Landing(16.0, ((8.0, 16.5), (26.0, 36.0))),
+    "(at right-ladder-top)": Landing(16.0, ((122.0, 129.5), (137.5, 148.0))),
+    "(at left-ladder-top)": Landing(16.0, ((8.0, 17.5), (25.5, 36.0))),
 }
 """The same floors for a jump that lands on one and goes straight on down its ladder:
 the RAM reads the floor for one step (y 194 at x 128, from the rope), the screen shows
@@ -163,7 +163,12 @@ the player 3 units above it, then 11 below (a crossing at x 128.9). Only where t
 floor is solid: over random play (seeds 0-4, 20k steps each) every path that crossed a
 side ladder's top between two frames did so at x 129.8-136.5 (a fall into the right
 ladder's hole: the RAM goes from y 195 to 181 and never reads the floor) or within 4
-units of a floor's end, or past it (a fall off it), and none in these spans."""
+units of a floor's end, or past it (a fall off it), and none in these spans. The margin
+is thin: the crossing, estimated at the floor's middle height from two positions a step
+apart, was x 128.9 for the landing and 129.8 for the nearest fall into the hole (136.5
+on its other side). Both holes end 3.5 units left and 4.5 right of their ladder (x 133,
+x 21), the spans 4 units inside the floors' ends; no landing on the left ladder's top
+has been recorded."""
 KEY_YELLOW = (232, 204, 99)  # the key, the doors, the rope and the key in the inventory
 PLAYER_RED = (200, 72, 72)  # the player's sprite and the hats of the lives in the HUD
 PIXEL_OBJECTS: dict[str, ColourObject] = {

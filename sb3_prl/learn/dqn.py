@@ -202,6 +202,7 @@ class PRLDQN(DQN):
         if (
             networks is None
             or networks.policy is not self.policy
+            or networks.optimizer is not self.policy.optimizer
             or networks.online is not self.q_net
             or networks.target is not self.q_net_target
         ):
@@ -282,11 +283,16 @@ class _Networks:
 
     ``modes``: the modules whose ``training`` flag ``policy.set_training_mode`` sets
     (SB3's DQN policy's sets the online network's, recursively, then its own), or None
-    where one of them has its own ``train`` or ``set_training_mode`` to run.
+    where one of them has its own ``train`` or ``set_training_mode`` to run, or keeps
+    its flag elsewhere (a TorchScript module's is on its C++ side).
+
+    Found once per policy, networks and optimizer: a layer swapped into a network in
+    place, without a new optimizer, is not seen (nor by the target update's lists).
     """
 
     def __init__(self, policy: Any, online: Any, target: Any) -> None:
         self.policy, self.online, self.target = policy, online, target
+        self.optimizer = policy.optimizer
         self.policy_weights: list[th.Tensor] = list(policy.parameters())
         self.online_weights: list[th.Tensor] = list(online.parameters())
         self.target_weights: list[th.Tensor] = list(target.parameters())
@@ -295,9 +301,19 @@ class _Networks:
         plain = (
             type(policy).set_training_mode is DQNPolicy.set_training_mode
             and type(online).set_training_mode is BaseModel.set_training_mode
-            and all(type(module).train is th.nn.Module.train for module in modules)
+            and all(_plain_flag(module) for module in modules)
         )
         self.modes: list[th.nn.Module] | None = modules if plain else None
+
+
+def _plain_flag(module: th.nn.Module) -> bool:
+    """Whether ``module.train(mode)`` only writes ``training`` into the instance dict."""
+    kind = type(module)
+    return (
+        kind.train is th.nn.Module.train
+        and kind.__setattr__ is th.nn.Module.__setattr__
+        and "training" not in dir(kind)
+    )
 
 
 def _polyak_update(params: list[th.Tensor], targets: list[th.Tensor], tau: float) -> None:
