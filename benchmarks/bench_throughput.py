@@ -6,7 +6,9 @@ shared, noisy machine: run it with nothing else on the CPU. The ratio is each
 configuration's steps/s over plain SB3 DQN's on ALE's own RAM Box with ``MlpPolicy``
 (``dqn-box``: the run a user would compare with; target 0.95). ``dqn`` is the same
 flat DQN on the PRL env's Dict of one key, which separates the Dict path's cost. Each
-configuration runs ``--repeats`` times, interleaved, and the median is kept.
+configuration runs ``--repeats`` times, interleaved, and the median is kept; the
+``paired`` ratio is the median of the ratios within each repeat, whose runs follow each
+other, which a machine whose speed drifts between repeats moves less.
 ``prl-eps+nstep+ddqn+polyak`` has the algorithmic levers of zoo_configs/prl_dqn.yml (ε
 per subgoal, 3-step returns, Double DQN targets, Polyak target updates; the shared
 settings below otherwise), ``prl-eps+nstep+ddqn`` the same with DQN's target copies;
@@ -275,9 +277,15 @@ def main(args: Args) -> None:
         profiles[config] = profile_parts(model, args.profile)
         model.env.close()
     base = statistics.median(timings[BASE]) if BASE in timings else None
+    # Each repeat runs the configurations back to back: a ratio within one repeat sees
+    # the machine as it was then, so their median is steadier than a ratio of medians.
+    paired = {
+        config: [rate / timings[BASE][i] for i, rate in enumerate(rates)] if BASE in timings else []
+        for config, rates in timings.items()
+    }
     records = []
     print(
-        f"{'config':<32}{'steps/s':>9}{'ratio to ' + BASE:>18}{'_on_step us/step':>18}"
+        f"{'config':<32}{'steps/s':>9}{'ratio to ' + BASE:>18}{'paired':>8}{'_on_step us/step':>18}"
         f"{'gradient step us':>18}{'sample us':>11}"
     )
     for config in configs:
@@ -290,6 +298,10 @@ def main(args: Args) -> None:
                 "steps_per_s": round(rate, 1),
                 "all_steps_per_s": [round(t, 1) for t in timings[config]],
                 "ratio_to_dqn_box": None if ratio is None else round(ratio, 3),
+                "paired_ratio_to_dqn_box": _round(
+                    statistics.median(paired[config]) if paired[config] else None, 3
+                ),
+                "paired_ratios": [round(r, 3) for r in paired[config]],
                 "on_step_us_per_step": _round(bookkeeping.get(config)),
                 "on_step_share": _round(
                     None if bookkeeping.get(config) is None else bookkeeping[config] * rate / 1e6, 4
@@ -303,6 +315,7 @@ def main(args: Args) -> None:
         step_us, sample_us = updates.get(config, (None, None))
         print(
             f"{config:<32}{rate:>9.0f}{ratio if ratio else float('nan'):>18.2f}"
+            f"{statistics.median(paired[config]) if paired[config] else float('nan'):>8.2f}"
             f"{_or_nan(us):>18.1f}{_or_nan(step_us):>18.0f}{_or_nan(sample_us):>11.0f}"
         )
     if profiles:
