@@ -202,7 +202,7 @@ NOT_RUN = [
 @dataclass
 class Args:
     out_dir: str = str(RESULTS / "montezuma")  # where benchmarks/montezuma.py wrote the runs
-    seeds: str = comma_list("0,1,2,3,4,5,6,7,8,9", item=int)  # the seeds to look for
+    seeds: str = comma_list("0,1,2,3,4,5,6,7,8,9,10,11", item=int)  # the seeds to look for
 
 
 def _curve(path: Path) -> list[tuple[int, float]]:
