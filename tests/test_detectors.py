@@ -356,6 +356,24 @@ def test_lead_moves_positions_ahead_of_the_screen() -> None:
     assert detector.atoms(square(blank(), 47, 100, RED)) == ["(at left)"]  # no history
 
 
+def test_a_walk_is_led_by_one_frames_step() -> None:
+    """A walk that starts from a stop: the screen moved 3 units where the object moved 4
+    (the frame before showed it standing), so a quarter of the screen's change is short
+    of the edge the RAM has crossed; one frame's step of the walk is not. A jump is led
+    by a quarter of its change as before."""
+    atoms = {}
+    for name, detector in (("walk", lead_detector(walk_lead=1.0)), ("quarter", lead_detector())):
+        detector.atoms(square(blank(), 45, 100, RED, size=3))  # x 46 (whole-unit centres)
+        atoms[name] = detector.atoms(square(blank(), 48, 100, RED, size=3)), detector.positions
+    assert atoms["walk"] == (["(at right)"], {"player": (50.0, 99.0)})
+    # 49.75 lies in no rectangle, and a lead never leaves every one: kept at 49
+    assert atoms["quarter"] == (["(at left)"], {"player": (49.0, 99.0)})
+    jumper = lead_detector(walk_lead=1.0)
+    jumper.atoms(square(blank(), 40, 100, RED, size=3))
+    jumper.atoms(square(blank(), 44, 96, RED, size=3))  # up 4 as it moves 4: not a walk
+    assert jumper.positions["player"] == (46.0, 104.0)
+
+
 def test_lead_never_carries_a_position_out_of_every_region() -> None:
     """A landing or a stop ends the motion the last step shows: a position found in a
     region stays in one."""

@@ -552,6 +552,7 @@ def test_the_screen_shows_a_door_open_on_the_step_the_key_opens_it() -> None:
 
 CLIMB_THEN_JUMP = ["(at right-ladder-bottom)", "(at right-ladder-top)", "(at rope)"]
 JUMP_THEN_CLIMB = ["(at rope)", "(at right-ladder-top)", "(at right-ladder-bottom)"]
+WALK_THEN_CLIMB = ["(at lower-left-floor)", "(at left-ladder-bottom)", "(at left-ladder-top)"]
 
 
 @pytest.mark.parametrize(
@@ -559,17 +560,20 @@ JUMP_THEN_CLIMB = ["(at rope)", "(at right-ladder-top)", "(at right-ladder-botto
     [
         ("montezuma_ladder_game.json", CLIMB_THEN_JUMP),
         ("montezuma_fall_game.json", JUMP_THEN_CLIMB),
+        ("montezuma_walk_game.json", WALK_THEN_CLIMB),
     ],
 )
 def test_both_detectors_see_the_same_places_in_order_where_a_floor_is_passed_in_a_step(
     name: str, passage: list[str]
 ) -> None:
-    """Two greedy games where the player is on the right ladder's top for one step only.
-    In one it climbs off the ladder and jumps at once; in the other a jump from the rope
-    lands there and goes straight on down the ladder. Either way the RAM reads the floor
-    for that step and the screen (a frame late) shows the player on either side of it,
-    never on it. A rise through the floor, or a fall onto its solid part, counts as
-    reaching it, so the pixel atoms visit the same places in the same order."""
+    """Greedy games where the player is in a place for one step only. In one it climbs
+    off the right ladder and jumps at once; in another a jump from the rope lands on the
+    right ladder's top and goes straight on down the ladder. Either way the RAM reads the
+    floor for that step and the screen (a frame late) shows the player on either side of
+    it, never on it: a rise through the floor, or a fall onto its solid part, counts as
+    reaching it. In the third a walk from a stop reaches the left ladder's foot at its
+    last unit and turns into the climb: the walk is led by one frame's step. So the
+    pixel atoms visit the same places in the same order as the RAM's."""
     game, env, ram_atoms, pixel_atoms = recorded_game(name)
     routes: dict[str, list[str]] = {"ram": [], "pixels": []}
     for action in [*game["actions"], 0]:  # the screen shows the open door a step late

@@ -123,6 +123,12 @@ class PixelDetector:
         both): a landing or a stop ends a motion that the last step cannot show.
     :param max_lead_step: a change larger than this on either axis (RAM units: a
         respawn, an object that reappears elsewhere) is not extrapolated.
+    :param walk_lead: where an object moves along x by 2 units or more with y steady
+        (within 1), lead x by this (RAM units, in the direction of motion) instead: a
+        walk moves at a constant speed per emulator frame, and on the step that starts
+        one the screen shows less than a step's motion (the frame before showed the
+        object standing), so a quarter of it falls short of the frame the RAM is read
+        at. None: off.
     :param rise_through: region atom -> the most (RAM units, y increasing) an object may
         rise between the positions found in two frames, through that whole region and
         into none, and still be seen in it for this frame. A climb off a ladder's top
@@ -161,11 +167,13 @@ class PixelDetector:
         sticky: bool = True,
         lead: float = 0.0,
         max_lead_step: float = 12.0,
+        walk_lead: float | None = None,
         rise_through: Mapping[str, float] | None = None,
         fall_onto: Mapping[str, Landing] | None = None,
     ) -> None:
         self.frame_shape = tuple(frame_shape)
         self.lead, self.max_lead_step = float(lead), float(max_lead_step)
+        self.walk_lead = None if walk_lead is None else float(walk_lead)
         self.rise_through = {atom: float(rise) for atom, rise in (rise_through or {}).items()}
         self.fall_onto = dict(fall_onto or {})
         self._previous: dict[str, Position | None] = {}  # found last frame, before the lead
@@ -287,7 +295,10 @@ class PixelDetector:
             dx, dy = position[0] - before[0], position[1] - before[1]
             if abs(dx) > self.max_lead_step or abs(dy) > self.max_lead_step:
                 continue
-            ahead = (position[0] + self.lead * dx, position[1] + self.lead * dy)
+            lead_x = self.lead * dx
+            if self.walk_lead is not None and abs(dy) <= 1 and abs(dx) >= 2:
+                lead_x = math.copysign(self.walk_lead, dx)  # a walk: one frame's own step
+            ahead = (position[0] + lead_x, position[1] + self.lead * dy)
             if self.places.region_of(name, position) is not None:
                 # The lead may move a position into a region, never out of every one: a
                 # landing or a stop ends a motion the last step's change knows nothing of.

@@ -236,6 +236,7 @@ def make_pixel_detector() -> PixelDetector:
         regions=place_regions({"death-sprite": frozenset({0})}),
         presence=PIXEL_PRESENCE,
         lead=0.25,  # frameskip 4: see PixelDetector
+        walk_lead=1.0,  # the player walks 1 unit a frame (4 a step)
         rise_through=RISE_THROUGH,
         fall_onto=FALL_ONTO,
     )
