@@ -4,9 +4,10 @@ Stock ``DQN`` trains on a PRL env unchanged; this subclass only replaces its one
 ε schedule by :class:`~sb3_prl.learn.exploration.SubgoalExploration` when asked to, and
 its max-over-target bootstrap by Double DQN's (van Hasselt et al. 2016) when asked to,
 and its constant learning rate by a decay to a floor when asked to. Everything else
-(buffers, save/load, callbacks) is SB3's own. Three per-step paths (the Polyak target
-update, Double DQN's next values, greedy actions) make fewer tensor calls than SB3's
-general ones, with SB3's numbers (tests/test_prldqn_shortcuts.py).
+(buffers, save/load, callbacks) is SB3's own. Its per-step paths (the Polyak target
+update, Double DQN's next values, greedy actions, the train/eval mode switches and the
+weights clipped at each gradient step) make fewer calls than SB3's general ones, with
+SB3's numbers and flags (tests/test_prldqn_shortcuts.py).
 """
 
 from __future__ import annotations
