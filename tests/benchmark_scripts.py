@@ -12,7 +12,10 @@ BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 def load_script(script: str, name: str) -> ModuleType:
     """``benchmarks/<script>`` as the module ``name`` (kept in sys.modules: dataclasses
-    look their module up there)."""
+    look their module up there). The folder goes on sys.path, as running a script puts
+    it: some scripts import their siblings."""
+    if str(BENCHMARKS) not in sys.path:
+        sys.path.insert(0, str(BENCHMARKS))
     if name not in sys.modules:
         spec = importlib.util.spec_from_file_location(name, BENCHMARKS / script)
         assert spec is not None and spec.loader is not None
