@@ -7,6 +7,11 @@ Two measurements, each alone on one torch thread, interleaved rounds, the median
   action, switches back to eval mode; PRLDQN sets the same flags on modules listed once
   and clips over weights listed once. Both timed on one trained model (the recipe's
   levers of bench_throughput.py, ``prl-eps+nstep+ddqn+polyak``), per gradient step.
+- **The replay sample and the stored transition.** The recipe's 3-step Dict sample
+  with ``DictNStepReplayBuffer``'s slot gather (``np.take``) against NumPy's two-array
+  indexing, which SB3's n-step code asks for (per gradient step); and PRLDQN's
+  ``_store_transition`` (a Dict observation copied array by array) against SB3's
+  (``deepcopy``), per env step. Both on the same trained model's buffer.
 - **Adam's implementations** on the recipe's Q-network (172 inputs, 256, 256, 18
   actions), one step after a batch of 64: torch's default on CPU (a loop over the
   tensors), ``foreach=True`` and ``fused=True``; and whether each ends on the default's
@@ -30,9 +35,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from bench_throughput import build  # run as a script, this folder is on sys.path
+from stable_baselines3 import DQN
 
+from sb3_prl.learn import buffers
 from sb3_prl.run.script_args import parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -77,6 +85,44 @@ def mode_switches(args: Args) -> dict[str, float]:
     return result
 
 
+def replay_paths(args: Args) -> dict[str, dict[str, float]]:
+    model = build("prl-eps+nstep+ddqn+polyak")[0]()
+    model.learn(3_000)
+    buffer = model.replay_buffer
+
+    def numpys_indexing(rows: Any, index: Any) -> dict[str, Any]:
+        return {key: array[index] for key, array in rows.arrays.items()}
+
+    take = buffers._Rows.__getitem__
+
+    def sample_numpy() -> None:
+        buffers._Rows.__getitem__ = numpys_indexing  # type: ignore[method-assign]
+        buffer.sample(model.batch_size)
+
+    def sample_take() -> None:
+        buffers._Rows.__getitem__ = take  # type: ignore[method-assign]
+        buffer.sample(model.batch_size)
+
+    step = model.env.step(model.predict(model._last_obs)[0])
+    new_obs, rewards, dones, infos = step
+    action = np.asarray(model.predict(model._last_obs)[0])
+
+    def store_sb3() -> None:
+        DQN._store_transition(model, buffer, action, new_obs, rewards, dones, infos)
+
+    def store_prldqn() -> None:
+        model._store_transition(buffer, action, new_obs, rewards, dones, infos)
+
+    calls = max(args.calls // 4, 1)
+    try:
+        sample = median_us({"sb3": sample_numpy, "prldqn": sample_take}, args.rounds, calls)
+    finally:
+        buffers._Rows.__getitem__ = take  # type: ignore[method-assign]
+    store = median_us({"sb3": store_sb3, "prldqn": store_prldqn}, args.rounds, calls)
+    model.env.close()
+    return {"sample_us_per_gradient_step": sample, "store_us_per_env_step": store}
+
+
 def adam_variants(args: Args) -> dict[str, dict[str, Any]]:
     torch.manual_seed(0)
     layers = [torch.nn.Linear(172, 256), torch.nn.ReLU(), torch.nn.Linear(256, 256)]
@@ -114,16 +160,27 @@ def adam_variants(args: Args) -> dict[str, dict[str, Any]]:
 def main(args: Args) -> None:
     torch.set_num_threads(1)
     switches = mode_switches(args)
+    replay = replay_paths(args)
     adam = adam_variants(args)
     print(f"{'per gradient step':<44}{'us':>8}")
     print(f"{'mode switches + listing, SB3':<44}{switches['sb3']:>8.1f}")
     print(f"{'mode switches + listing, PRLDQN':<44}{switches['prldqn']:>8.1f}")
+    for part, label in (
+        ("sample_us_per_gradient_step", "3-step Dict sample"),
+        ("store_us_per_env_step", "stored transition (per env step)"),
+    ):
+        for who in ("sb3", "prldqn"):
+            print(
+                f"{label + ', ' + who.replace('sb3', 'SB3').replace('prldqn', 'PRLDQN'):<44}"
+                f"{replay[part][who]:>8.1f}"
+            )
     for name, row in adam.items():
         same = "same weights" if row["same_weights_as_default"] else "other weights"
         print(f"{'Adam ' + name + ' (' + same + ')':<44}{row['step_us']:>8.1f}")
     record = {
         "command": "python benchmarks/bench_update_overheads.py " + " ".join(sys.argv[1:]),
         "mode_switches_us_per_gradient_step": switches,
+        **replay,
         "adam_step_us": adam,
     }
     Path(args.out).write_text(json.dumps(record, indent=2) + "\n")

@@ -100,6 +100,28 @@ def test_samples_at_chosen_envs_equal_sb3s() -> None:
     assert_same(ours._samples_at(indices, env_indices, None), theirs._get_samples(indices))
 
 
+def test_rows_read_what_numpys_indexing_reads_out_of_range_and_strided_included() -> None:
+    """The n-step reads gather by slot; any index SB3 does not pass reads as NumPy would."""
+    arrays = {"a": np.arange(5 * 3 * 2.0).reshape(5, 3, 2), "b": np.arange(15).reshape(5, 3)}
+    one_env = {key: array[:, 1:2] for key, array in arrays.items()}  # strided, as _env_view's
+    rows, zeros = np.array([0, 4, 2, 2]), np.zeros(4, dtype=np.int64)
+    cases = [
+        (arrays, (rows, np.array([2, 0, 1, 1]))),  # SB3's reads
+        (arrays, (np.array([-1, 0]), np.array([0, -2]))),  # negative: NumPy wraps
+        (arrays, (slice(1, 3), 0)),
+        (arrays, 3),
+        (one_env, (rows, zeros)),
+        (one_env, (np.array([-1]), np.array([0]))),
+    ]
+    for store, index in cases:
+        read = buffers._Rows(store)[index]
+        for key, array in store.items():
+            np.testing.assert_array_equal(read[key], array[index], err_msg=f"{key} {index}")
+    for index in ((np.array([5]), np.array([0])), (np.array([0]), np.array([3]))):
+        with pytest.raises(IndexError):
+            buffers._Rows(arrays)[index]
+
+
 def test_dqn_trains_with_it_on_dict_observations() -> None:
     env = make_keydoor_prl_env()
     model = DQN(

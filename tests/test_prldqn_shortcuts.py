@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import torch as th
 from stable_baselines3 import DQN
+from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from sb3_prl.envs.keydoor import make_keydoor_prl_env
@@ -284,3 +285,26 @@ def test_a_scripted_module_is_switched_by_its_own_train() -> None:
     model._set_training_mode(False)
     features = th.ones(1, model.q_net.features_extractor.features_dim)
     assert th.equal(model.q_net.features_extractor.dropout(features), features)  # eval: no drop
+
+
+# ------------------------------------------------------------------- storing a transition
+def stored(algo: type[DQN], n_envs: int) -> dict[str, np.ndarray]:
+    """A short run's replay buffer, over many ended episodes of each env."""
+    env = make_vec_env(lambda: make_keydoor_prl_env(max_steps=12), n_envs=n_envs, seed=0)
+    model = algo("MultiInputPolicy", env, learning_starts=10_000, seed=0, device="cpu")
+    model.learn(300)
+    buffer = model.replay_buffer
+    arrays = {f"obs/{k}": v for k, v in buffer.observations.items()}  # type: ignore[union-attr]
+    arrays |= {f"next/{k}": v for k, v in buffer.next_observations.items()}  # type: ignore[union-attr]
+    arrays |= {"actions": buffer.actions, "dones": buffer.dones, "timeouts": buffer.timeouts}  # type: ignore[union-attr]
+    return {key: array[: buffer.pos].copy() for key, array in arrays.items()}  # type: ignore[union-attr]
+
+
+@pytest.mark.parametrize("n_envs", [1, 2])
+def test_stored_transitions_are_sb3s_terminal_observations_included(n_envs: int) -> None:
+    sb3s, ours = stored(DQN, n_envs), stored(PRLDQN, n_envs)
+    assert sb3s["dones"].sum() >= 10  # episodes ended: their terminal observations were stored
+    for key, array in sb3s.items():
+        np.testing.assert_array_equal(ours[key], array, err_msg=key)
+    # A row after an ended episode holds the reset observation: had the terminal one
+    # been written into the new observation itself, that row would differ from SB3's.

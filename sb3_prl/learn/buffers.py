@@ -49,13 +49,35 @@ class _Rows:
     """Dict arrays indexed like one array: ``rows[i, j]`` is ``{key: array[i, j]}``.
 
     That is all ``NStepReplayBuffer._get_samples`` asks of its observations, so its
-    n-step logic runs unchanged on Dict storage.
+    n-step logic runs unchanged on Dict storage. Its two reads, ``rows[batch, envs]``
+    with two integer arrays, gather from each (buffer_size, n_envs, ...) array seen as
+    one row per slot, with ``np.take``: the same values as NumPy's two-array indexing
+    at about half its cost (benchmarks/bench_update_overheads.py).
     """
 
     def __init__(self, arrays: dict[str, np.ndarray]) -> None:
         self.arrays = arrays
+        # A view per array where the array is contiguous; an env's strided view (see
+        # _env_view) would be copied whole by reshape, so it keeps NumPy's indexing.
+        self._slots = {
+            key: array.reshape(-1, *array.shape[2:])
+            for key, array in arrays.items()
+            if array.flags.c_contiguous and array.ndim >= 2
+        }
 
     def __getitem__(self, index: Any) -> dict[str, np.ndarray]:
+        if (
+            len(self._slots) == len(self.arrays)
+            and isinstance(index, tuple)
+            and len(index) == 2
+            and all(isinstance(part, np.ndarray) and part.dtype.kind in "iu" for part in index)
+        ):
+            first = next(iter(self.arrays.values()))
+            try:  # SB3's rows and envs are in range; NumPy's indexing wraps or raises
+                slots = np.ravel_multi_index(index, first.shape[:2])
+            except ValueError:
+                return {key: array[index] for key, array in self.arrays.items()}
+            return {key: np.take(self._slots[key], slots, axis=0) for key in self.arrays}
         return {key: array[index] for key, array in self.arrays.items()}
 
 

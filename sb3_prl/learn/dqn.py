@@ -13,6 +13,7 @@ SB3's numbers and flags (tests/test_prldqn_shortcuts.py).
 from __future__ import annotations
 
 import inspect
+from collections import OrderedDict
 from collections.abc import Mapping
 from typing import Any
 
@@ -175,6 +176,42 @@ class PRLDQN(DQN):
                 achieved = outcome is SubgoalOutcome.ACHIEVED
                 eps = self.subgoal_exploration.record(goals[i], achieved, name)
                 self.logger.record(f"subgoal_eps/{name}", eps)
+
+    def _store_transition(
+        self,
+        replay_buffer: Any,
+        buffer_action: np.ndarray,
+        new_obs: np.ndarray | dict[str, np.ndarray],
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """SB3's ``_store_transition``, with a Dict observation copied array by array.
+
+        SB3 deep-copies the new observation only so that the terminal observations of
+        ended episodes can be written into the copy without touching ``new_obs``. For
+        a ``dict`` (DummyVecEnv's is an ``OrderedDict``) of arrays, a copy of each
+        array is the same copy without ``deepcopy``'s dispatch
+        (benchmarks/bench_update_overheads.py times both). Anything else (a Box,
+        VecNormalize, a dict that holds more than arrays) takes SB3's path.
+        """
+        if (
+            self._vec_normalize_env is not None
+            or not isinstance(new_obs, dict)
+            or type(new_obs) not in (dict, OrderedDict)
+            or not all(type(value) is np.ndarray for value in new_obs.values())
+        ):
+            super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+            return
+        self._last_original_obs = self._last_obs
+        next_obs = type(new_obs)([(key, value.copy()) for key, value in new_obs.items()])
+        for i, done in enumerate(dones):
+            terminal = infos[i].get("terminal_observation")
+            if done and terminal is not None:
+                for key, value in next_obs.items():
+                    value[i] = terminal[key]
+        replay_buffer.add(self._last_original_obs, next_obs, buffer_action, reward, dones, infos)
+        self._last_obs = new_obs
 
     def _on_step(self) -> None:
         """DQN's ``_on_step``: the target update, then the ε schedule or ε per subgoal.
