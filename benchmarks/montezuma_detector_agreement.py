@@ -49,6 +49,34 @@ from sb3_prl.run.script_args import comma_list, parse_args
 RESULTS = Path(__file__).resolve().parent / "results"
 LONG_RUN = 10  # steps: a parted run this long outlasts the one-frame lag by far
 RUN_BUCKETS = ("1", "2-9", f"{LONG_RUN}+")
+
+
+def _dy_in(case: dict[str, Any]) -> float:
+    return case["at"][1] - case["before"][1]
+
+
+def _dy_out(case: dict[str, Any]) -> float:
+    return case["after"][1] - case["at"][1]
+
+
+# A long parted run mostly starts with a place that the screen shows for one frame and
+# the RAM, read one emulator frame later, never reads: a take-off, a fall past a floor's
+# end or a snap onto a ladder, all within the frame between the two. If the screen's
+# motion told those apart from the places the RAM does read (a landing followed at once
+# by a jump), the pixel detector could drop such a place one step later and the run
+# would last one step. Each rule picks the cases it would drop; the table says how many
+# of them the RAM never read (dropping was right) and how many it read (dropping would
+# break an agreeing place). y grows upwards: a fall has a negative change.
+ONE_FRAME_RULES: dict[str, Callable[[dict[str, Any]], bool]] = {
+    "every one": lambda c: True,
+    "came in falling 6+": lambda c: _dy_in(c) <= -6,
+    "came in falling 6+, left 7+": lambda c: _dy_in(c) <= -6 and abs(_dy_out(c)) >= 7,
+    "came in falling 3+, left 7+, not the rope": lambda c: (
+        _dy_in(c) <= -3 and abs(_dy_out(c)) >= 7 and c["place"] != "(at rope)"
+    ),
+    "left 11+": lambda c: abs(_dy_out(c)) >= 11,
+    "left rising 9+": lambda c: _dy_out(c) >= 9,
+}
 EDGE_AXIS_MIN = 4  # RAM units: a rectangle taller than this has top and bottom edges that count
 
 
@@ -82,6 +110,13 @@ def play(seed: int, args: Args) -> dict:
     parted, from_edge, edge_steps, parted_steps = False, False, 0, 0
     run, runs = 0, Counter[str]()  # steps of the current parted run; runs by length
     long_steps = 0  # parted steps in runs of LONG_RUN or more
+    # One-frame places (see ONE_FRAME_RULES): the pixel place before and after each step,
+    # the screen's positions of the last two steps, and the place reached the step before
+    # if the player then left every region.
+    pixel_before: str | None = None
+    shown: list[Position | None] = [None, None]
+    fresh: dict[str, Any] | None = None
+    one_frame: list[dict[str, Any]] = []
 
     def end_run() -> None:
         nonlocal run, long_steps
@@ -100,6 +135,25 @@ def play(seed: int, args: Args) -> dict:
         # Diagnosis: a run of steps whose places differ, begun with either detector's
         # player within one unit of the edge of the rectangle it has just reached.
         ram_place, pixel_place = _place(ram), _place(pixels)
+        position = pixel_atoms.detector.positions.get("player")
+        if fresh is not None:
+            if (
+                position is not None
+                and pixel_atoms.detector.places.region_of("player", position) is None
+            ):
+                # Left every region: the sticky place stays the one just reached. Right if
+                # the RAM read it too, wrong (and for the whole sticky run) if not.
+                fresh.update(after=position, ram_read_it=ram_place == fresh["place"])
+                one_frame.append(fresh)
+            fresh = None
+        if pixel_place != pixel_before and None not in (
+            pixel_place,
+            pixel_before,
+            *shown[1:],
+            position,
+        ):
+            fresh = {"place": pixel_place, "before": shown[1], "at": position}
+        pixel_before, shown = pixel_place, [shown[1], position]
         if ram_place == pixel_place:
             parted = False
             end_run()
@@ -122,6 +176,7 @@ def play(seed: int, args: Args) -> dict:
             end_run()
             ram_atoms(env), pixel_atoms(env)
             lives, games = int(ale.getRAM()[RAM_BYTES["lives"]]), games + 1
+            pixel_before, shown, fresh = None, [None, None], None
     end_run()
     env.close()
     return {
@@ -138,6 +193,7 @@ def play(seed: int, args: Args) -> dict:
         "parted_runs": {bucket: runs[bucket] for bucket in RUN_BUCKETS},
         "places_parted_in_long_runs": long_steps,
         "top_disagreements": differences.most_common(args.top),
+        "one_frame_places": one_frame,
     }
 
 
@@ -425,6 +481,24 @@ def main(args: Args) -> None:
         "seconds": time.perf_counter() - start,
         "results": rows,
     }
+    cases = [case for row in rows for case in row.pop("one_frame_places")]
+    never = sum(not case["ram_read_it"] for case in cases)
+    print(
+        f"\n{len(cases)} places reached for one step and left into no region; the RAM never "
+        f"read {never} of them. Dropping them one step later by the screen's motion:"
+    )
+    print(f"{'rule':<44} {'picked':>6} {'RAM never read':>14} {'RAM read':>8}")
+    one_frame = {}
+    for name, rule in ONE_FRAME_RULES.items():
+        picked = [case for case in cases if rule(case)]
+        right = sum(not case["ram_read_it"] for case in picked)
+        one_frame[name] = {
+            "picked": len(picked),
+            "ram_never_read": right,
+            "ram_read": len(picked) - right,
+        }
+        print(f"{name:<44} {len(picked):>6} {right:>14} {len(picked) - right:>8}")
+    record["one_frame_places"] = {"cases": len(cases), "ram_never_read": never, "rules": one_frame}
     out = Path(args.out or RESULTS / "montezuma_detector_agreement.json")
     out.write_text(json.dumps(record, indent=2) + "\n")
     print(f"wrote {out}")
