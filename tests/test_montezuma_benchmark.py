@@ -163,6 +163,22 @@ def test_the_agreement_diagnosis_counts_a_place_reached_at_its_rectangles_edge()
     assert buckets == ["1", "2-9", "2-9", "10+", "10+"]
 
 
+def test_the_one_frame_rules_read_the_screens_motion_into_and_out_of_a_place() -> None:
+    """The rules tried for dropping a one-frame place: y grows upwards, so a fall into
+    the place has a negative change, a jump out of it a positive one."""
+    agreement = load_script("montezuma_detector_agreement.py", "montezuma_agreement")
+    rules = agreement.ONE_FRAME_RULES
+    # Came down 8 onto the conveyor, then 11 up and away (a landing and a jump, or a
+    # take-off seen a frame early: the screen alone cannot say which).
+    case = {"place": "(at left-conveyor)", "before": (60.0, 200.0), "at": (59.0, 192.0)}
+    case |= {"after": (57.0, 203.0), "ram_read_it": False}
+    assert rules["came in falling 6+"](case) and rules["came in falling 6+, left 7+"](case)
+    assert rules["left 11+"](case) and rules["left rising 9+"](case)
+    assert not rules["came in falling 3+, left 7+, not the rope"](dict(case, place="(at rope)"))
+    walked = dict(case, before=(61.0, 192.0), after=(57.0, 193.0))  # a walk, then a step
+    assert [name for name, rule in rules.items() if rule(walked)] == ["every one"]
+
+
 def test_the_ablation_counts_what_exploration_costs_once_greedy_play_is_perfect() -> None:
     ablation = load_script("montezuma_ablation.py", "montezuma_ablation")
     curve = [(25_000, 0.5), (50_000, 1.0), (75_000, 1.0), (100_000, 0.9), (125_000, 1.0)]
