@@ -11,7 +11,8 @@ Two measurements, each alone on one torch thread, interleaved rounds, the median
   with ``DictNStepReplayBuffer``'s slot gather (``np.take``) against NumPy's two-array
   indexing, which SB3's n-step code asks for (per gradient step); and PRLDQN's
   ``_store_transition`` (a Dict observation copied array by array) against SB3's
-  (``deepcopy``), per env step. Both on the same trained model's buffer.
+  (``deepcopy``), per env step. Both on the same trained model's buffer, filled to
+  its 100,000 transitions with copies of the ones it holds.
 - **Adam's implementations** on the recipe's Q-network (172 inputs, 256, 256, 18
   actions), one step after a batch of 64: torch's default on CPU (a loop over the
   tensors), ``foreach=True`` and ``fused=True``; and whether each ends on the default's
@@ -89,6 +90,15 @@ def replay_paths(args: Args) -> dict[str, dict[str, float]]:
     model = build("prl-eps+nstep+ddqn+polyak")[0]()
     model.learn(3_000)
     buffer = model.replay_buffer
+    # A training run's buffer is full (200k transitions in the recipe): random reads then
+    # miss the cache, which a 3,000-transition one hides. Fill it with copies of the rows.
+    filled = buffer.pos
+    for arrays in (buffer.observations, buffer.next_observations):
+        for array in arrays.values():
+            array[filled:] = np.resize(array[:filled], array[filled:].shape)
+    for array in (buffer.actions, buffer.rewards, buffer.dones, buffer.timeouts):
+        array[filled:] = np.resize(array[:filled], array[filled:].shape)
+    buffer.pos, buffer.full = 0, True
 
     def numpys_indexing(rows: Any, index: Any) -> dict[str, Any]:
         return {key: array[index] for key, array in rows.arrays.items()}
