@@ -98,7 +98,9 @@ class Args:
 
 def play(seed: int, args: Args) -> dict:
     """One seed's random play: steps, games, deaths, agreement and what differed."""
-    env = make_montezuma_base_env("ram", repeat_action_probability=args.repeat_action_probability)
+    env = make_montezuma_base_env(
+        "ram", repeat_action_probability=args.repeat_action_probability, first_frames=True
+    )
     env.reset(seed=seed)
     ale = env.unwrapped.ale
     ram_atoms, pixel_atoms = MontezumaAtoms("ram"), MontezumaAtoms("pixels")

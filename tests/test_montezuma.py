@@ -62,10 +62,13 @@ def collapse(places: list[str | None]) -> list[str | None]:
 
 
 def base_env():
+    """The stored path's game, with the first frame of each step kept for the pixel
+    detector, as make_montezuma_env keeps it (the RAM detector reads the same game)."""
     return make_montezuma_base_env(
         "ram",
         frameskip=PATH["frameskip"],
         repeat_action_probability=PATH["repeat_action_probability"],
+        first_frames=True,
     )
 
 
@@ -528,6 +531,7 @@ def recorded_game(name: str) -> tuple[dict, gym.Env, MontezumaAtoms, MontezumaAt
         "ram",
         frameskip=game["frameskip"],
         repeat_action_probability=game["repeat_action_probability"],
+        first_frames=True,
     )
     env.reset(seed=game["seed"])
     ram_atoms, pixel_atoms = MontezumaAtoms("ram"), MontezumaAtoms("pixels")
@@ -586,3 +590,32 @@ def test_both_detectors_see_the_same_places_in_order_where_a_floor_is_passed_in_
     route = routes["ram"]
     assert any(route[i : i + 3] == passage for i in range(len(route)))
     assert routes["pixels"] == route
+
+
+def parted_runs(first_frames: bool, seed: int = 1, steps: int = 3_300) -> list[int]:
+    """Random play's runs of steps in a row whose places differ between the detectors."""
+    env = make_montezuma_base_env("ram", first_frames=first_frames)
+    env.reset(seed=seed)
+    ram_atoms, pixel_atoms = MontezumaAtoms("ram"), MontezumaAtoms("pixels")
+    ram_atoms(env, None, {}), pixel_atoms(env, None, {})
+    runs, run = [], 0
+    for action in np.random.default_rng(seed).integers(0, env.action_space.n, steps):
+        _, _, terminated, truncated, _ = env.step(int(action))
+        same = place(ram_atoms(env, None, {})) == place(pixel_atoms(env, None, {}))
+        run = 0 if same else run + 1
+        runs.append(run)
+        if terminated or truncated:
+            env.reset()
+            ram_atoms(env, None, {}), pixel_atoms(env, None, {})
+    env.close()
+    return runs
+
+
+def test_a_place_the_screen_shows_for_one_frame_parts_the_detectors_for_a_step_only() -> None:
+    """At step 3185 of seed 1's random play the player jumps off the middle ladder's
+    foot: the last frame, a frame before the RAM is read, still shows it standing on the
+    left conveyor, and the RAM, already in the air, never reads that place. With the
+    first frame of the next step, which shows the state the RAM read, the sticky place
+    is put right a step later; without it the places stay parted until the next landing."""
+    assert max(parted_runs(first_frames=True)) <= 2
+    assert max(parted_runs(first_frames=False)) >= 10

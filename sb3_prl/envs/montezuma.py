@@ -27,6 +27,7 @@ not show is put right on the next (see :meth:`MontezumaAtoms._pixel_atoms`).
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -44,7 +45,8 @@ from sb3_prl.detectors import (
     RamDetector,
     Region,
 )
-from sb3_prl.detectors.regions import Rect
+from sb3_prl.detectors.regions import Position, Rect
+from sb3_prl.envs.ale_frames import FirstFrames, FrameSkip, first_frames_of
 
 ENV_ID = "ALE/MontezumaRevenge-v5"
 
@@ -258,6 +260,15 @@ class ScreenMemory:
     """Steps in a row the player has dropped as in a fall (see :data:`FALL_DROP`)."""
     had_key: bool = False
     """The inventory showed the key last frame."""
+    settled: str | None = None
+    """The place the player was in when the RAM was last read, as the first frame of
+    this step shows it (see :meth:`MontezumaAtoms._settle`); None before one is seen."""
+    settled_dying: bool = False
+    """A death is under way on those first frames."""
+    settled_lives: int = -1
+    settled_y: float | None = None
+    settled_falls: int = 0
+    """Steps in a row the first frames showed the player drop as in a fall."""
 
 
 class MontezumaAtoms:
@@ -289,17 +300,21 @@ class MontezumaAtoms:
         self._frame = -1
         self._dying = False  # seen dead last call: the next living frame is a respawn
         self._screen = ScreenMemory()
+        self._first_frames: FirstFrames | None = None  # each step's first frame, if kept
 
     def __call__(self, env: gym.Env, obs: Any = None, info: Any = None) -> list[str]:
         if env is not self._env:  # env.unwrapped walks the wrapper chain: do it once
             self._env, self._ale = env, env.unwrapped.ale  # type: ignore[attr-defined]
+            self._first_frames = first_frames_of(env) if self.kind == "pixels" else None
             self._frame = -1
         ale = self._ale
         frame = ale.getEpisodeFrameNumber()
+        last_seen = self._frame
         if frame < self._frame or self._frame < 0:
             self.detector.reset()
             self._dying = False
             self._screen = ScreenMemory()
+            last_seen = frame  # a new episode: no first frame of it is settled yet
         self._frame = frame
         buffer = self._buffer
         if self.kind == "ram":
@@ -315,9 +330,10 @@ class MontezumaAtoms:
             atoms.append("(dead)" if dead else "(alive)")
             return _with_any_door(atoms)
         ale.getScreenRGB(buffer)
-        return _with_any_door(self._pixel_atoms(buffer))
+        first = None if self._first_frames is None else self._first_frames.take(last_seen)
+        return _with_any_door(self._pixel_atoms(buffer, first))
 
-    def _pixel_atoms(self, frame: np.ndarray) -> list[str]:
+    def _pixel_atoms(self, frame: np.ndarray, first: np.ndarray | None = None) -> list[str]:
         """The pixel detector's atoms, with what a single frame cannot show put right.
 
         A death shows as the death sprite (see :data:`PIXEL_OBJECTS`), but its first frame
@@ -327,7 +343,9 @@ class MontezumaAtoms:
         showed the fatal landing as reaching a place; so the place a death is first seen
         with is the one held before the previous frame. And a fall long enough to kill
         (:data:`FATAL_FALL_STEPS`) reaches no place but the rope: where it meets a floor
-        it lands, dead, as the RAM's counter says.
+        it lands, dead, as the RAM's counter says. With ``first``, the first frame of
+        this step (:class:`~sb3_prl.envs.ale_frames.FirstFrames`), the sticky place is
+        also put right one step late, see :meth:`_settle`.
         """
         detector: PixelDetector = self.detector  # type: ignore[assignment]
         places, memory = detector.places, self._screen
@@ -355,6 +373,8 @@ class MontezumaAtoms:
             if player is None or places.region_of("player", player) is None:
                 places.place_of("player", RESPAWN_PLACE)  # as _respawned, seen on the screen
         shown_dead = dead or landed
+        if first is not None:
+            self._settle(first, player, shown_dead)
         place = places.get_state()
         atoms = [
             *place.values(),
@@ -377,6 +397,50 @@ class MontezumaAtoms:
         if had_key and not memory.had_key and door is not None and door not in atoms:
             atoms.append(door)
         return atoms
+
+    def _settle(self, first: np.ndarray, player: Position | None, shown_dead: bool) -> None:
+        """Put the sticky place right with the first frame of this step.
+
+        That frame shows the state that the RAM had when the last step ended, exactly
+        (the screen is drawn before the frame's update), so the place it shows is the
+        one the RAM read then, a step late. The last frame, a frame before the RAM of
+        this step, can show a place the RAM never reads: a take-off seen still standing
+        on the next rectangle, a fall past a floor's end, a landing that snaps onto a
+        ladder. The player is then in the air, and the sticky place, wrong, would last
+        until the next landing (most of the random-play disagreements lay in such runs).
+        So while this frame's player is in no region, its place is the settled one.
+
+        The settled place follows the RAM detector's rules on those first frames: no
+        place while a death is shown (the death sprite, or a hat lost from the HUD) or
+        this step's atoms show one, the respawn place after a death, and no floor at
+        the end of a fall long enough to kill. Their positions, estimated from the
+        sprite as RAM ones plus 0 or 0.5 in x and minus 0 or 0.5 in y, are rounded
+        back to the RAM's whole units.
+        """
+        detector: PixelDetector = self.detector  # type: ignore[assignment]
+        memory = self._screen
+        found = detector.find(first)
+        at = found.get("player")
+        lives = detector.count(first, "lives")
+        lost_life = memory.settled_lives >= 0 and lives < memory.settled_lives
+        memory.settled_lives = lives
+        low, high = FALL_DROP
+        drop = memory.settled_y - at[1] if at and memory.settled_y is not None else 0.0
+        memory.settled_falls = memory.settled_falls + 1 if low <= drop <= high else 0
+        memory.settled_y = at[1] if at else None
+        if lost_life or found.get("death-sprite") is not None:
+            memory.settled_dying = True
+        elif at is not None and not shown_dead:
+            if memory.settled_dying:
+                memory.settled_dying, memory.settled = False, RESPAWN_PLACE
+            region = detector.places.region_of("player", (math.floor(at[0]), math.ceil(at[1])))
+            if region is not None and (
+                region == ROPE_PLACE or memory.settled_falls < FATAL_FALL_STEPS
+            ):
+                memory.settled = region
+        held = player is None or detector.places.region_of("player", player) is None
+        if held and memory.settled is not None and not memory.settled_dying:
+            detector.places.place_of("player", memory.settled)
 
     def _fell(self, player: tuple[float, float] | None) -> bool:
         """Count the steps in a row the player dropped as in a fall: is it fatal yet?"""
@@ -454,6 +518,7 @@ def make_montezuma_base_env(
     noop_max: int = 30,
     scale_ram: bool = False,
     terminal_on_life_loss: bool = False,
+    first_frames: bool = False,
     **ale_kwargs: Any,
 ) -> gym.Env:
     """Create the plain ALE game, before any planner guidance.
@@ -467,13 +532,25 @@ def make_montezuma_base_env(
         convention of gymnasium's AtariPreprocessing and SB3's EpisodicLifeEnv). Off by
         default: under PRL a lost life already ends the controller episode (the
         ``(dead)`` atom), and a game keeps its five lives.
+    :param first_frames: keep each step's first emulator frame for the pixel detector
+        (:mod:`sb3_prl.envs.ale_frames`): the emulator runs one frame at a time, the same
+        game as ALE's own frame skip, a little slower.
     :param ale_kwargs: passed to ``gymnasium.make`` (``repeat_action_probability``,
         ``frameskip``, ``max_num_frames_per_episode``, ...). With pixels, ``frameskip``
         goes to the preprocessing, which needs the emulator itself to skip none.
     """
     _import_ale()
     if obs == "ram":
-        env = gym.make(ENV_ID, obs_type="ram", **ale_kwargs)
+        if first_frames:
+            skip = ale_kwargs.pop("frameskip", 4)
+            if not isinstance(skip, int):
+                raise ValueError(
+                    f"first_frames needs a fixed frameskip (a whole number), got {skip!r}"
+                )
+            env = gym.make(ENV_ID, obs_type="ram", frameskip=1, **ale_kwargs)
+            env = FrameSkip(FirstFrames(env), skip)
+        else:
+            env = gym.make(ENV_ID, obs_type="ram", **ale_kwargs)
         if scale_ram:  # float32 in [0, 1] for an MLP; the detectors read the emulator
             from gymnasium.wrappers import RescaleObservation
 
@@ -490,6 +567,8 @@ def make_montezuma_base_env(
 
         frame_skip = ale_kwargs.pop("frameskip", 4)
         env = gym.make(ENV_ID, obs_type="rgb", frameskip=1, **ale_kwargs)
+        if first_frames:  # under the preprocessing's own frame skip
+            env = FirstFrames(env)
         env = AtariPreprocessing(
             env,
             noop_max=noop_max,
@@ -563,7 +642,13 @@ def make_montezuma_env(
             "ale_kwargs, scale_ram, monitor, monitor_file, domain, problem) and the PRL "
             f"wrapper's {sorted(accepted)}"
         )
-    env = make_montezuma_base_env(obs, render_mode=render_mode, scale_ram=scale_ram, **ale_kwargs)
+    env = make_montezuma_base_env(
+        obs,
+        render_mode=render_mode,
+        scale_ram=scale_ram,
+        first_frames=detector == "pixels",
+        **ale_kwargs,
+    )
     if monitor:
         from stable_baselines3.common.monitor import Monitor
 
