@@ -343,7 +343,8 @@ def play_model(args: Args) -> dict:
     recorded: list[Record] = []
     replays: dict[int, dict[str, Any]] = {}
     for detector in ("ram", "pixels"):
-        model, env = load_published(args.model, detector=detector)
+        # The RAM loop keeps each step's first frame too, for the pixel atoms read beside.
+        model, env = load_published(args.model, detector=detector, first_frames=True)
         prl = find_prl_wrapper(env)
         assert prl is not None
         if detector == "ram":  # read the screen beside the RAM, as the loop goes

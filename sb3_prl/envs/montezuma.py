@@ -21,7 +21,11 @@ rectangle of the floor it is about to die on.
 The pixel detector sees the same through the screen, which is drawn an emulator frame
 before the RAM is read: positions are led by a quarter of the last step's motion, a death
 is the death sprite or a hat lost from the HUD, and what the first frame of a death could
-not show is put right on the next (see :meth:`MontezumaAtoms._pixel_atoms`).
+not show is put right on the next (see :meth:`MontezumaAtoms._pixel_atoms`). The first
+emulator frame of the next step shows exactly what the RAM read, so with it (the env of
+:func:`make_montezuma_env` keeps it, :mod:`sb3_prl.envs.ale_frames`) the sticky place is
+put right a step late, and a place the last frame showed and the RAM never read does not
+stick (see :meth:`MontezumaAtoms._settle`).
 """
 
 from __future__ import annotations
@@ -607,6 +611,7 @@ def make_montezuma_env(
     monitor_file: str | None = None,
     domain: str | Path | None = None,
     problem: str | Path | None = None,
+    first_frames: bool | None = None,
     **options: Any,
 ) -> gym.Env:
     """Room 1 under PRL: the base env (in SB3's Monitor) in a PlannerGuidedWrapper.
@@ -615,6 +620,9 @@ def make_montezuma_env(
         detector reads the emulator itself, so it is unaffected.
     :param monitor_file: where SB3's Monitor writes the game episodes' CSV.
     :param domain: the PDDL domain (default: the bundled one); likewise ``problem``.
+    :param first_frames: keep each step's first frame (see
+        :func:`make_montezuma_base_env`); default: with the pixel detector, which uses it.
+        Set it with the RAM detector to read the pixel atoms beside it on the same game.
     :param options: ALE's own keywords (:data:`ALE_KWARGS`, as ``gym.make("ALE/...")``
         takes them: ``repeat_action_probability``, ``frameskip``, ...) go to the game,
         like ``ale_kwargs``; the rest to :class:`~sb3_prl.core.wrapper.PlannerGuidedWrapper`.
@@ -639,14 +647,14 @@ def make_montezuma_env(
         raise TypeError(
             f"make_montezuma_env() got unexpected keyword arguments {unknown}; accepted: "
             f"the game's {sorted(ALE_KWARGS)}, its own (obs, detector, planner, render_mode, "
-            "ale_kwargs, scale_ram, monitor, monitor_file, domain, problem) and the PRL "
-            f"wrapper's {sorted(accepted)}"
+            "ale_kwargs, scale_ram, monitor, monitor_file, domain, problem, first_frames) "
+            f"and the PRL wrapper's {sorted(accepted)}"
         )
     env = make_montezuma_base_env(
         obs,
         render_mode=render_mode,
         scale_ram=scale_ram,
-        first_frames=detector == "pixels",
+        first_frames=detector == "pixels" if first_frames is None else first_frames,
         **ale_kwargs,
     )
     if monitor:
