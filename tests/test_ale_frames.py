@@ -94,6 +94,24 @@ def test_a_first_frame_is_only_given_for_the_step_that_recorded_it() -> None:
     assert env.take(ale.getEpisodeFrameNumber()) is None
 
 
+def test_a_first_frame_recorded_before_a_restored_snapshot_is_not_given() -> None:
+    """A restore rewinds the emulator: the frame recorded after the snapshot belongs to
+    a future that no longer happened, whatever frame number the reader saw last."""
+    env = FirstFrames(gym.make(ENV_ID, obs_type="ram", frameskip=1))
+    env.reset(seed=0)
+    ale = env.unwrapped.ale
+    for _ in range(10):
+        env.step(0)
+    snapshot, taken_at = ale.cloneState(), ale.getEpisodeFrameNumber()
+    env.take(taken_at)
+    for _ in range(5):
+        env.step(3)  # the first of these is recorded, at taken_at + 1
+    ale.restoreState(snapshot)
+    assert env.take(taken_at - 1) is None
+    env.step(0)  # recorded anew after the restore: given
+    assert env.take(taken_at) is not None
+
+
 @pytest.mark.parametrize("skip", [0, -1, 2.5, True])
 def test_a_skip_that_is_not_a_whole_number_of_frames_is_refused(skip: object) -> None:
     with pytest.raises(ValueError, match="skip"):

@@ -57,10 +57,12 @@ class FirstFrames(gym.Wrapper):
 
     def take(self, after: int) -> np.ndarray | None:
         """The first frame recorded since the last call, if its episode frame number is
-        above ``after`` (the frame number the reader last saw), else None; then record the
-        next one. The array is reused: read it before the next step."""
+        above ``after`` (the frame number the reader last saw) and not above the
+        emulator's now (a snapshot restored since rewinds it), else None; then record
+        the next one. The array is reused: read it before the next step."""
         frame_number, self._frame_number, self._armed = self._frame_number, -1, True
-        return self._screen if frame_number > after else None
+        now = int(self._ale.getEpisodeFrameNumber())
+        return self._screen if after < frame_number <= now else None
 
 
 class FrameSkip(gym.Wrapper):
