@@ -82,12 +82,27 @@ def main(args: Args) -> None:
     wrapped = make_montezuma_env(
         ale_kwargs={"repeat_action_probability": 0.0}, monitor=False, max_subgoal_steps=200
     )
+    # With the pixel detector the env runs ALE one frame at a time to keep each step's
+    # first frame (sb3_prl.envs.ale_frames); without it, ALE's own skip, as before.
+    pixel_envs = {
+        first: make_montezuma_env(
+            detector="pixels",
+            ale_kwargs={"repeat_action_probability": 0.0},
+            monitor=False,
+            max_subgoal_steps=200,
+            first_frames=first,
+        )
+        for first in (True, False)
+    }
     raw, with_atoms, with_wrapper = [], [], []
+    with_pixels: dict[bool, list[float]] = {True: [], False: []}
     atoms = MontezumaAtoms("ram")
     for _ in range(args.repeats):
         raw.append(steps_per_second(env, None, actions))
         with_atoms.append(steps_per_second(env, atoms, actions))
         with_wrapper.append(steps_per_second(wrapped, None, actions))
+        for first, pixel_env in pixel_envs.items():
+            with_pixels[first].append(steps_per_second(pixel_env, None, actions))
     result = {
         "command": "python benchmarks/bench_montezuma_atoms.py",
         "pixel_detector_us_per_frame": pixel_us,
@@ -97,6 +112,8 @@ def main(args: Args) -> None:
         "prl_wrapper_steps_per_s": max(with_wrapper),
         "ram_atoms_ratio": max(with_atoms) / max(raw),
         "prl_wrapper_ratio": max(with_wrapper) / max(raw),
+        "prl_wrapper_pixels_steps_per_s": max(with_pixels[True]),
+        "prl_wrapper_pixels_without_first_frames_steps_per_s": max(with_pixels[False]),
         "targets": {"prl_wrapper_ratio_min": 0.95, "pixel_detector_us_max": 100},
     }
     print(
@@ -104,6 +121,11 @@ def main(args: Args) -> None:
         f"{result['ram_atoms_steps_per_s']:.0f} (ratio {result['ram_atoms_ratio']:.3f}); "
         f"PRL wrapper with the RAM detector: {result['prl_wrapper_steps_per_s']:.0f} "
         f"(ratio {result['prl_wrapper_ratio']:.3f})"
+    )
+    print(
+        f"PRL wrapper with the pixel detector: {max(with_pixels[True]):.0f} steps/s with "
+        f"each step's first frame (one emulator frame at a time), "
+        f"{max(with_pixels[False]):.0f} without (ALE's own frame skip)"
     )
     out = REPO / "benchmarks" / "results" / "montezuma_speed.json"
     out.write_text(json.dumps(result, indent=2))
