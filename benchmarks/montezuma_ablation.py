@@ -134,6 +134,15 @@ ROWS = [
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+pxdet "
         "--steps 1000000 --seeds S",
     ),
+    (
+        "the same, the pixel detector reading each step's first frame too (and the landing "
+        "and walk rules)",
+        "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+pxfirst_standard",
+        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        "--exploration-final-eps 0.01 --learning-rate lin_2e-4_1e-4_0.3 --detector pixels "
+        "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+pxfirst "
+        "--steps 1000000 --seeds S",
+    ),
     # One lever removed from the standard-protocol configuration without Double DQN (no
     # restores; prl_dqn.yml now adds Double DQN, Polyak and the 0.01 floor), 500k steps.
     (
