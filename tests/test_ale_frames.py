@@ -15,6 +15,7 @@ from sb3_prl.envs.montezuma import (
     RAM_BYTES,
     _import_ale,
     make_montezuma_base_env,
+    make_montezuma_env,
     make_pixel_detector,
 )
 
@@ -121,3 +122,42 @@ def test_a_skip_that_is_not_a_whole_number_of_frames_is_refused(skip: object) ->
 def test_first_frames_need_a_fixed_frameskip() -> None:
     with pytest.raises(ValueError, match="fixed frameskip"):
         make_montezuma_base_env("ram", first_frames=True, frameskip=(2, 5))
+    assert make_montezuma_base_env("ram", first_frames=True, frameskip=np.int64(3)).skip == 3
+    # The pixel detector's env keeps them by default, where the frameskip is fixed.
+    pixels = make_montezuma_env(detector="pixels", monitor=False)
+    assert first_frames_of(pixels) is not None
+    random_skip = make_montezuma_env(detector="pixels", monitor=False, frameskip=(2, 5))
+    assert first_frames_of(random_skip) is None
+    assert first_frames_of(make_montezuma_env(detector="ram", monitor=False)) is None
+
+
+def test_after_a_restore_the_next_step_has_its_first_frame(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Steps taken with no atoms read between them and a restored snapshot must not
+    leave the first frame of the step after the restore unrecorded."""
+    from sb3_prl.envs.montezuma import MontezumaAtoms
+
+    settled: list[bool] = []
+    original = MontezumaAtoms._settle
+    monkeypatch.setattr(
+        MontezumaAtoms,
+        "_settle",
+        lambda self, *args: settled.append(True) or original(self, *args),
+    )
+    env = make_montezuma_base_env("ram", repeat_action_probability=0.0, first_frames=True)
+    env.reset(seed=0)
+    atoms = MontezumaAtoms("pixels")
+    atoms(env)
+    for _ in range(3):
+        env.step(0)
+        atoms(env)
+    assert len(settled) == 3
+    ale = env.unwrapped.ale
+    snapshot = (ale.cloneState(), atoms.get_state())
+    env.step(3)
+    atoms(env)
+    env.step(3)  # no atoms read after it: its first frame is kept, none after
+    ale.restoreState(snapshot[0])
+    atoms.set_state(snapshot[1])
+    env.step(0)
+    atoms(env)
+    assert len(settled) == 5  # the step after the restore had its own first frame

@@ -304,7 +304,7 @@ def stored(algo: type[DQN], n_envs: int) -> dict[str, np.ndarray]:
 def test_stored_transitions_are_sb3s_terminal_observations_included(n_envs: int) -> None:
     sb3s, ours = stored(DQN, n_envs), stored(PRLDQN, n_envs)
     assert sb3s["dones"].sum() >= 10  # episodes ended: their terminal observations were stored
-    for key, array in sb3s.items():
-        np.testing.assert_array_equal(ours[key], array, err_msg=key)
     # A row after an ended episode holds the reset observation: had the terminal one
     # been written into the new observation itself, that row would differ from SB3's.
+    for key, array in sb3s.items():
+        np.testing.assert_array_equal(ours[key], array, err_msg=key)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import copy
 import math
+import operator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -487,6 +488,9 @@ class MontezumaAtoms:
         self._frame = int(state["frame"])
         self._dying = bool(state["dying"])
         self._screen = ScreenMemory(**copy.deepcopy(state["screen"]))
+        if self._first_frames is not None:
+            # A frame kept before the restore is refused by its number; keep the next one.
+            self._first_frames.take(self._frame)
 
 
 _DOOR_OF_PLACE = {f"(at {door})": f"(door-open {door})" for door in ("left-door", "right-door")}
@@ -497,6 +501,19 @@ def _with_any_door(atoms: list[str]) -> list[str]:
     if "(door-open left-door)" in atoms or "(door-open right-door)" in atoms:
         atoms.append("(a-door-open)")
     return atoms
+
+
+def _keeps_first_frames(detector: str, ale_kwargs: dict[str, Any]) -> bool:
+    """By default the pixel detector's env keeps each step's first frame, where it can:
+    a random frameskip (ALE's ``(low, high)``) has no fixed first frame, and keeps the
+    detector's earlier reading of the last frame alone."""
+    if detector != "pixels":
+        return False
+    try:
+        operator.index(ale_kwargs.get("frameskip", 4))
+    except TypeError:
+        return False
+    return True
 
 
 def montezuma_atoms(detector: Literal["ram", "pixels"] = "ram") -> MontezumaAtoms:
@@ -538,19 +555,23 @@ def make_montezuma_base_env(
         ``(dead)`` atom), and a game keeps its five lives.
     :param first_frames: keep each step's first emulator frame for the pixel detector
         (:mod:`sb3_prl.envs.ale_frames`): the emulator runs one frame at a time, the same
-        game as ALE's own frame skip, a little slower.
+        game as ALE's own frame skip, about 20% fewer env steps/s with the pixel
+        detector (benchmarks/bench_montezuma_atoms.py). Needs a fixed frameskip.
     :param ale_kwargs: passed to ``gymnasium.make`` (``repeat_action_probability``,
         ``frameskip``, ``max_num_frames_per_episode``, ...). With pixels, ``frameskip``
-        goes to the preprocessing, which needs the emulator itself to skip none.
+        goes to the preprocessing, which needs the emulator itself to skip none; with
+        ``first_frames`` on RAM, to :class:`~sb3_prl.envs.ale_frames.FrameSkip`.
     """
     _import_ale()
     if obs == "ram":
         if first_frames:
             skip = ale_kwargs.pop("frameskip", 4)
-            if not isinstance(skip, int):
+            try:
+                skip = operator.index(skip)
+            except TypeError:
                 raise ValueError(
                     f"first_frames needs a fixed frameskip (a whole number), got {skip!r}"
-                )
+                ) from None
             env = gym.make(ENV_ID, obs_type="ram", frameskip=1, **ale_kwargs)
             env = FrameSkip(FirstFrames(env), skip)
         else:
@@ -621,7 +642,8 @@ def make_montezuma_env(
     :param monitor_file: where SB3's Monitor writes the game episodes' CSV.
     :param domain: the PDDL domain (default: the bundled one); likewise ``problem``.
     :param first_frames: keep each step's first frame (see
-        :func:`make_montezuma_base_env`); default: with the pixel detector, which uses it.
+        :func:`make_montezuma_base_env`); default: with the pixel detector, which uses it
+        (unless the frameskip is random).
         Set it with the RAM detector to read the pixel atoms beside it on the same game.
     :param options: ALE's own keywords (:data:`ALE_KWARGS`, as ``gym.make("ALE/...")``
         takes them: ``repeat_action_probability``, ``frameskip``, ...) go to the game,
@@ -650,12 +672,10 @@ def make_montezuma_env(
             "ale_kwargs, scale_ram, monitor, monitor_file, domain, problem, first_frames) "
             f"and the PRL wrapper's {sorted(accepted)}"
         )
+    if first_frames is None:
+        first_frames = _keeps_first_frames(detector, ale_kwargs)
     env = make_montezuma_base_env(
-        obs,
-        render_mode=render_mode,
-        scale_ram=scale_ram,
-        first_frames=detector == "pixels" if first_frames is None else first_frames,
-        **ale_kwargs,
+        obs, render_mode=render_mode, scale_ram=scale_ram, first_frames=first_frames, **ale_kwargs
     )
     if monitor:
         from stable_baselines3.common.monitor import Monitor
