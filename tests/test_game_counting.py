@@ -150,3 +150,59 @@ def test_games_are_counted_right_in_subprocesses(tmp_path: Path) -> None:
         assert sum(rows) + steps[i] == 600
         assert sum(r for _, r in reported[i]) + restores[i] == made[i]
     assert made[0] > 100 and len(reported[1]) > 50
+
+
+class PlaysOnAfterTheDoor(gym.Wrapper):
+    """The grid goes on after its door opens, as ALE's Montezuma goes on after its door:
+    only the PRL wrapper's planning goal ends a won game."""
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, _, truncated, info = self.env.step(action)
+        return obs, reward, False, truncated, info
+
+
+def make_plays_on_env(monitor_file: Path, **wrapper_kwargs: Any) -> gym.Env:
+    from sb3_prl.core.wrapper import PlannerGuidedWrapper
+    from sb3_prl.envs.keydoor import KeyDoorEnv, keydoor_atoms, keydoor_problem_file
+    from sb3_prl.planning.domains import domain_files
+
+    base = Monitor(PlaysOnAfterTheDoor(KeyDoorEnv(7, max_steps=100)), str(monitor_file))
+    domain, problem = domain_files("keydoor")[0], keydoor_problem_file(7)
+    return PlannerGuidedWrapper(base, domain, problem, keydoor_atoms, **wrapper_kwargs)
+
+
+@pytest.mark.parametrize("max_game_steps", [None, 40], ids=["goal ends it", "step cap too"])
+def test_a_game_the_wrapper_ends_writes_its_monitor_row(
+    max_game_steps: int | None, tmp_path: Path
+) -> None:
+    """Won games (the planning goal ends them, the base env would go on) and games cut by
+    ``max_game_steps`` each leave one Monitor row, with their reward, as SB3 sees them."""
+    env = make_plays_on_env(tmp_path / "game", max_subgoal_steps=20, max_game_steps=max_game_steps)
+    model = DQN("MultiInputPolicy", env, learning_starts=10_000, seed=0)
+    model.learn(3_000)
+    monitor, prl = env.env, find_prl_wrapper(env)
+    assert isinstance(monitor, Monitor) and prl is not None
+    in_progress = 0 if prl.games.over else prl.games.length
+    rows = load_results(str(tmp_path))
+    assert rows["l"].sum() + in_progress == model.num_timesteps == 3_000
+    won = rows[rows["r"] > 0]
+    assert len(won) >= 2 and set(won["r"]) == {1.0}  # the door's reward, in its row
+    assert model.ep_info_buffer is not None
+    assert [e["l"] for e in model.ep_info_buffer] == rows["l"].tolist()[-100:]  # SB3 saw them
+    if max_game_steps is not None:
+        assert rows["l"].max() <= max_game_steps and (rows["l"] == max_game_steps).sum() > 10
+
+
+def test_won_montezuma_games_are_in_the_monitor_csv(tmp_path: Path) -> None:
+    """ALE goes on after room 1's door; the headline model's won games must still be rows."""
+    pytest.importorskip("ale_py")
+    from sb3_prl.evaluation import evaluate_games
+    from sb3_prl.publish import load_published
+
+    headline = Path(__file__).resolve().parents[1] / "models" / "montezuma-prl-dqn"
+    model, env = load_published(headline, monitor_file=str(tmp_path / "games"))
+    result = evaluate_games(model, env, n_games=2, seed=0)
+    env.close()
+    rows = load_results(str(tmp_path))
+    assert result.rewards == [400.0, 400.0]
+    assert rows["r"].tolist() == result.rewards and rows["l"].tolist() == result.lengths

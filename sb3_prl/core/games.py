@@ -110,8 +110,11 @@ class GameBook:
 def close_monitor_episode(env: gym.Env, info: dict[str, Any]) -> None:
     """Write the row of SB3's ``Monitor`` in ``env``'s chain for a game ended above it.
 
-    Monitor writes a row only when the base env says the game is over, and the real reset
-    that follows an abandoned game would drop its steps from the CSV. Monitor has no call
+    Monitor writes a row only when the base env says the game is over. A game that the
+    PRL wrapper ends (its planning goal holds while the base env goes on, as ALE does
+    after Montezuma's door; ``max_game_steps``; a curriculum's restart) would otherwise
+    be dropped from the CSV, ``info["episode"]`` and SB3's ``ep_rew_mean`` by the real
+    reset that follows. Monitor has no call
     to end an episode, so this does what its ``step()`` does at a game's end: the row, the
     per-episode lists, ``needs_reset``, and ``info["episode"]`` for SB3's logger.
     """

@@ -26,7 +26,7 @@ from sb3_prl.common.contract import GameEpisode
 from sb3_prl.common.finite import check_step
 from sb3_prl.common.imports import resolve_callable
 from sb3_prl.core.forwarded import ForwardedNames
-from sb3_prl.core.games import GameBook
+from sb3_prl.core.games import GameBook, close_monitor_episode
 from sb3_prl.core.goals import GoalEncoding, Subgoal, SubgoalFn, default_subgoal, goal_dict
 from sb3_prl.core.reward import RewardMode, SubgoalReward
 from sb3_prl.core.snapshots import PRLState, restore_game, save_game
@@ -176,6 +176,7 @@ class PlannerGuidedWrapper(ForwardedNames, gym.Wrapper, gym.utils.RecordConstruc
             check_step(obs, env_reward, step=self.games.length + 1)
         extrinsic, info = float(env_reward), dict(base_info)
         self._obs, self._info = obs, info
+        base_ended = terminated or truncated
         truncated = self.games.step(extrinsic) or truncated  # the step counts in any case
         progress = self.source.observe(self.symbolic_state(obs, info))
         game_over = terminated or truncated or (progress.goal_holds and self.end_game_on_goal)
@@ -190,6 +191,8 @@ class PlannerGuidedWrapper(ForwardedNames, gym.Wrapper, gym.utils.RecordConstruc
                 info.update({keys.HINDSIGHT_GOALS: goals, keys.HINDSIGHT_REWARDS: rewards})
         if game_over:
             cut_short, replans = bool(truncated and not terminated), self.source.tracker.replans
+            if not base_ended:  # the goal or max_game_steps ended it: tell the base's Monitor
+                close_monitor_episode(self.env, info)
             self.games.finish(info, progress.goal_holds, cut_short, replans)
         if self.end_on_subgoal:
             decided = self.reward.terminates(progress.achieved, progress.deviated, progress.timeout)
