@@ -81,18 +81,17 @@ def test_the_wrapper_is_the_subgoal_env_algorithms_may_drive() -> None:
     assert not isinstance(gym.make("sb3_prl/KeyDoor-v0").unwrapped, SubgoalEnv)
 
 
-def test_hdqn_is_a_subgoal_chooser_and_its_old_method_name_still_works() -> None:
+def test_hdqn_is_a_subgoal_chooser() -> None:
     env = gym.make(ENV_ID)
     model = HDQN("HDQNPolicy", env, **{**KEYDOOR_DQN, "learning_starts": 0})
     assert isinstance(model, SubgoalChooser)
     assert not isinstance(DQN("MultiInputPolicy", env), SubgoalChooser)
     obs, _ = env.reset(seed=0)
     chosen_obs, name = model.choose_subgoal(env, obs)
-    env.reset(seed=0)
-    with pytest.warns(DeprecationWarning, match="choose_subgoal"):
-        old_obs, old_name = model.set_subgoal(env, obs)
-    assert name == old_name
-    np.testing.assert_array_equal(chosen_obs["desired_goal"], old_obs["desired_goal"])
+    assert (
+        name in model.subgoal_names
+        and chosen_obs["desired_goal"].shape == obs["desired_goal"].shape
+    )
 
 
 def test_hdqn_refuses_vec_normalize_and_a_plain_env() -> None:

@@ -10,7 +10,6 @@ that this class feeds and clocks from the rollout hooks SB3 offers. The networks
 from __future__ import annotations
 
 import io
-import warnings
 from pathlib import Path
 from typing import Any, ClassVar, Literal, TypeVar
 
@@ -263,18 +262,6 @@ class HDQN(PRLDQN):
         in game loops outside :meth:`learn`: see :meth:`MetaDQN.choose_subgoal
         <sb3_prl.learn.hdqn.meta.MetaDQN.choose_subgoal>`."""
         return self.meta_controller.choose_subgoal(env, observation, deterministic)
-
-    def set_subgoal(
-        self, env: gym.Env, observation: dict[str, np.ndarray], deterministic: bool = True
-    ) -> tuple[dict[str, np.ndarray], str]:
-        """Deprecated name of :meth:`choose_subgoal` (the wrapper's ``set_subgoal`` sets a
-        given subgoal; this one chooses it)."""
-        warnings.warn(
-            "HDQN.set_subgoal(env, obs) is now HDQN.choose_subgoal(env, obs)",
-            DeprecationWarning,
-            stacklevel=2,
-        )
-        return self.choose_subgoal(env, observation, deterministic)
 
     # ------------------------------------------------------------------ exploration
     @property
