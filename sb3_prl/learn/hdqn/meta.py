@@ -29,10 +29,6 @@ from stable_baselines3.dqn import DQN
 from sb3_prl.common import contract as keys
 from sb3_prl.learn.hdqn.policies import MASK_KEY, META_KEYS, MetaPolicy, meta_space
 
-# Moved to their own module; still importable from here.
-from sb3_prl.learn.hdqn.subgoals import check_subgoal_env as check_subgoal_env
-from sb3_prl.learn.hdqn.subgoals import read_subgoals as read_subgoals
-
 # SB3 logs the meta DQN's update under train/, as the controller's; HDQN logs it under meta/.
 _LOG_NAMES = {"rollout/exploration_rate": "rollout/meta_exploration_rate"}
 
