@@ -40,6 +40,7 @@ from minigrid.wrappers import ImgObsWrapper
 
 from sb3_prl.common import contract as keys
 from sb3_prl.core.wrapper import AtomsFn, PlannerGuidedWrapper, ProblemFn
+from sb3_prl.envs.minigrid_memory import MAP_SIZE, STACK, with_memory
 
 NEAR = 3  # cells per side of the one-hot window around the agent
 COMPASS_OBJECTS = ("key", "door", "goal", "box", "ball")
@@ -248,6 +249,9 @@ def make_base_env(
     view_size: int | None = None,
     render_mode: str | None = None,
     monitor_file: str | None = None,
+    memory: str = "none",
+    map_size: int = MAP_SIZE,
+    stack: int = STACK,
 ) -> gym.Env:
     """``Monitor(view(SuccessInfo(LayoutSeeds?(MiniGrid env))))``: the flat-DQN env.
 
@@ -260,6 +264,10 @@ def make_base_env(
     :param view_size: MiniGrid's ``agent_view_size`` (odd; None keeps its 7). The compass
         sees what the view sees: a wider view finds a target that a 7x7 one would have
         to search for.
+    :param memory: ``"none"`` (the features alone), ``"map"`` (with a crop of the map of
+        what was seen so far in this game, ``map_size`` cells a side) or ``"stack"`` (the
+        last ``stack`` feature vectors): see :mod:`sb3_prl.envs.minigrid_memory`. It
+        lives in the base env, so it persists across subgoals and clears at a new game.
     """
     from stable_baselines3.common.monitor import Monitor
 
@@ -271,7 +279,13 @@ def make_base_env(
     env: gym.Env = gym.make(env_id, **kwargs)
     if seeds is not None:
         env = LayoutSeeds(env, seeds)
-    env = minigrid_observation(SuccessInfo(env), near)
+    env = with_memory(
+        SuccessInfo(env),
+        lambda inner: minigrid_observation(inner, near),
+        memory,
+        map_size=map_size,
+        stack=stack,
+    )
     return Monitor(env, monitor_file, info_keywords=(keys.IS_SUCCESS,))
 
 
@@ -288,6 +302,9 @@ def make_prl_env(
     view_size: int | None = None,
     render_mode: str | None = None,
     monitor_file: str | None = None,
+    memory: str = "none",
+    map_size: int = MAP_SIZE,
+    stack: int = STACK,
     **wrapper_kwargs: Any,
 ) -> PlannerGuidedWrapper:
     """The same base env as :func:`make_base_env`, under :class:`PlannerGuidedWrapper`.
@@ -304,6 +321,9 @@ def make_prl_env(
         view_size=view_size,
         render_mode=render_mode,
         monitor_file=monitor_file,
+        memory=memory,
+        map_size=map_size,
+        stack=stack,
     )
     return PlannerGuidedWrapper(
         base, domain, problem, atoms, problem_fn=problem_fn, **wrapper_kwargs
