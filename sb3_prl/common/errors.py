@@ -15,3 +15,14 @@ class ConfigError(ValueError):
 class CheckpointWriteError(OSError):
     """A training checkpoint that cannot be written, mostly for a full disk: the run stops,
     and the checkpoint before it is left whole to resume from."""
+
+
+class TrainingStopped(Exception):
+    """SIGINT or SIGTERM stopped a training run, after it wrote the step's checkpoint.
+
+    :param signum: the signal's number; the command exits with ``128 + signum``.
+    """
+
+    def __init__(self, message: str, signum: int) -> None:
+        super().__init__(message)
+        self.signum = signum

@@ -13,7 +13,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from sb3_prl.common.errors import CheckpointWriteError, ConfigError
+from sb3_prl.common.errors import CheckpointWriteError, ConfigError, TrainingStopped
 from sb3_prl.planning import GroundedTask, PlanningError, make_planner
 
 DEFAULT_EVAL_GAMES = 50  # train, evaluate and publish (sb3_prl.run.config.DEFAULT_EVAL_GAMES)
@@ -70,7 +70,11 @@ def _build_parser() -> argparse.ArgumentParser:
         "train",
         help="train PRL-DQN (default: the key-door env, 10,000 steps, into runs/<name>/)",
     )
-    train.add_argument("--env", default="sb3_prl/KeyDoor-PRL-v0", help="a gymnasium id")
+    train.add_argument(
+        "--env",
+        default="sb3_prl/KeyDoor-PRL-v0",
+        help="a gymnasium id (default: sb3_prl/KeyDoor-PRL-v0)",
+    )
     train.add_argument("--algo", default="dqn", help="dqn, hdqn or prl_dqn")
     train.add_argument(
         "--policy", default=None, help="default: the zoo_configs entry's, else by observation"
@@ -78,11 +82,11 @@ def _build_parser() -> argparse.ArgumentParser:
     train.add_argument(
         "--steps", type=int, default=None, help="agent steps (default: the entry's n_timesteps)"
     )
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--seed", type=int, default=0, help="default 0")
     train.add_argument(
         "--name", default=None, help="run folder name under --runs-dir (default ALGO-ENV-seedS)"
     )
-    train.add_argument("--runs-dir", default="runs")
+    train.add_argument("--runs-dir", default="runs", help="default: runs")
     train.add_argument("--env-kwargs", type=_json_arg, default={}, help="JSON object")
     train.add_argument(
         "--conf",
@@ -96,8 +100,27 @@ def _build_parser() -> argparse.ArgumentParser:
         default={},
         help="JSON object, over the entry for --env (of --conf, else zoo_configs/<algo>.yml)",
     )
-    train.add_argument("--eval-games", type=int, default=DEFAULT_EVAL_GAMES)
-    train.add_argument("--checkpoint-freq", type=int, default=5_000)
+    train.add_argument(
+        "--eval-games",
+        type=int,
+        default=DEFAULT_EVAL_GAMES,
+        help=f"greedy games of the final evaluation (default {DEFAULT_EVAL_GAMES})",
+    )
+    train.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=None,
+        metavar="STEPS",
+        help="checkpoint (model and replay buffer) every STEPS steps; 0: no checkpoints "
+        "(default: every --checkpoint-minutes)",
+    )
+    train.add_argument(
+        "--checkpoint-minutes",
+        type=float,
+        default=10.0,
+        help="minutes of wall time between checkpoints, and never more than 5%% of the "
+        "run's time (default 10); Ctrl-C or SIGTERM writes one, then stops",
+    )
     train.add_argument(
         "--keep-checkpoints",
         type=int,
@@ -211,6 +234,7 @@ def _train(args: argparse.Namespace) -> int:
         name=args.name,
         runs_dir=args.runs_dir,
         checkpoint_freq=args.checkpoint_freq,
+        checkpoint_minutes=args.checkpoint_minutes,
         keep_checkpoints=args.keep_checkpoints,
         tensorboard_log=args.tensorboard_log,
         gym_packages=list(args.gym_packages),
@@ -400,6 +424,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with _stopped_like_ctrl_c():
             return commands[args.command](args)
+    except TrainingStopped as stopped:  # asked for: its checkpoint is written
+        print(f"sb3-prl {args.command}: {stopped}", file=sys.stderr)
+        return 128 + stopped.signum
     except (
         PlanningError,
         ConfigError,

@@ -35,8 +35,13 @@ class TrainConfig:
     :param env_wrapper: rl-zoo's ``env_wrapper`` spec: the env is made, put in a
         Monitor (game statistics), then wrapped, as rl-zoo does.
     :param gym_packages: modules imported before the env is made (they register it).
+    :param checkpoint_freq: steps between checkpoints (model and replay buffer); None:
+        every ``checkpoint_minutes`` of wall time instead; 0: no checkpoints at all.
+    :param checkpoint_minutes: with ``checkpoint_freq`` None, minutes between checkpoints
+        (never more than 5% of the run's time: a preallocated buffer is written whole,
+        280 MB for the Montezuma recipe's). SIGINT or SIGTERM writes one before it stops.
     :param keep_checkpoints: how many of the newest checkpoints stay on disk (each holds
-        the replay buffer: tens of MB); the rest are deleted as new ones are written.
+        the replay buffer); the rest are deleted as new ones are written.
     """
 
     env_id: str = "sb3_prl/KeyDoor-PRL-v0"
@@ -49,7 +54,8 @@ class TrainConfig:
     n_eval_games: int = DEFAULT_EVAL_GAMES
     name: str | None = None
     runs_dir: str = "runs"
-    checkpoint_freq: int = 5_000
+    checkpoint_freq: int | None = None
+    checkpoint_minutes: float = 10.0
     keep_checkpoints: int = 2
     subgoal_group: str = "schema"
     tensorboard_log: str | None = None

@@ -19,16 +19,20 @@ import json
 import os
 import re
 import shutil
+import signal
+import threading
 import time
 import warnings
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CheckpointCallback
 from stable_baselines3.common.monitor import Monitor, ResultsWriter
 
-from sb3_prl.common.errors import CheckpointWriteError
+from sb3_prl.common.errors import CheckpointWriteError, TrainingStopped
 
 # The lock moved to its own module; its names are still importable from here.
 from sb3_prl.run.lock import RunLockedError as RunLockedError
@@ -53,13 +57,24 @@ def checkpoints(run_dir: Path) -> list[tuple[int, Path, Path]]:
     return sorted(found, reverse=True)
 
 
+# A checkpoint writes the whole (preallocated) replay buffer: the Montezuma recipe's is
+# 280 MB and takes seconds. Timed checkpoints keep that under this share of the run.
+MAX_CHECKPOINT_SHARE = 0.05
+
+
 class RunCheckpoints(CheckpointCallback):
     """SB3's :class:`CheckpointCallback` with the model and its replay buffer, made safe
-    to resume from after a kill or a full disk.
+    to resume from after a kill or a full disk, and cheap.
 
-    - *When*: at the first rollout boundary at or after each multiple of ``save_freq``
-      steps, and at the end of training. SB3 calls ``on_step`` before it stores the step's
+    - *When*: every ``save_freq`` steps, or (``save_freq=0``) every ``every_s`` seconds of
+      wall time and never sooner than 20 times the last write took, so that writing
+      checkpoints costs at most :data:`MAX_CHECKPOINT_SHARE` of the run. Each at the first
+      rollout boundary once it is due: SB3 calls ``on_step`` before it stores the step's
       transition, so a checkpoint saved there lacks it and every resume lost one.
+    - *On SIGINT or SIGTERM* (:meth:`request_stop`, wired by
+      :func:`stop_with_checkpoint`): a checkpoint at the next rollout boundary, then
+      :class:`TrainingStopped`. So a stopped run resumes with nothing lost, however long
+      ago the last timed checkpoint was; only ``kill -9`` falls back on that one.
     - *How*: each checkpoint is written into ``checkpoints/.partial-<step>/`` and its files
       are moved in with ``os.replace`` (the model zip last, which completes it), so a kill
       or a full disk never leaves a cut file where :func:`checkpoints` looks.
@@ -68,23 +83,46 @@ class RunCheckpoints(CheckpointCallback):
     - The game in progress (its steps and reward so far) is saved beside it, for
       :func:`cut_monitor_logs`.
 
-    :param save_freq: steps between checkpoints.
+    :param save_freq: steps between checkpoints; 0: by wall time (``every_s``).
     :param run_dir: the run folder; checkpoints go to ``run_dir/checkpoints``.
     :param keep: how many checkpoints to keep (at least 1).
     :param env: the training env, whose logging Monitor the game in progress is read from.
+    :param every_s: seconds of wall time between checkpoints when ``save_freq`` is 0.
+    :param clock: the wall clock, in seconds (a test's own).
     :raises CheckpointWriteError: in one line, when a checkpoint cannot be written.
     """
 
-    def __init__(self, save_freq: int, run_dir: Path, keep: int = 2, env: gym.Env | None = None):
+    def __init__(
+        self,
+        save_freq: int,
+        run_dir: Path,
+        keep: int = 2,
+        env: gym.Env | None = None,
+        every_s: float = 0.0,
+        clock: Callable[[], float] = time.monotonic,
+    ):
         super().__init__(
-            save_freq, str(run_dir / "checkpoints"), name_prefix="model", save_replay_buffer=True
+            max(1, save_freq),
+            str(run_dir / "checkpoints"),
+            name_prefix="model",
+            save_replay_buffer=True,
         )
         if keep < 1:
             raise ValueError(f"keep must be at least 1, got {keep}")
+        if save_freq < 0 or every_s < 0 or (save_freq == 0 and every_s <= 0):
+            raise ValueError(
+                f"checkpoints need save_freq > 0 or every_s > 0, got {save_freq} and {every_s}"
+            )
         self.run_dir = run_dir
         self.keep = keep
         self.monitor_env = env
+        self.by_steps = save_freq > 0
+        self.every_s = every_s
+        self.clock = clock
+        self.write_s: list[float] = []  # how long each checkpoint took to write
         self._saved_at = 0
+        self._due_at = 0.0  # time.monotonic() of the next timed checkpoint
+        self._stop_signal: int | None = None
 
     def _init_callback(self) -> None:
         super()._init_callback()
@@ -93,21 +131,53 @@ class RunCheckpoints(CheckpointCallback):
 
     def _on_training_start(self) -> None:
         self._saved_at = self.model.num_timesteps  # a resumed run's checkpoint is the last
+        self._due_at = self.clock() + self.every_s
 
     def _on_step(self) -> bool:
         return True  # the step's transition is not in the buffer yet: save at the boundary
 
     def _on_rollout_start(self) -> None:
+        if self._stop_signal is not None:
+            self._stop()
         self._save_if_due()
 
     def _on_training_end(self) -> None:
         self._save_if_due()
 
-    def _save_if_due(self) -> None:
+    def request_stop(self, signum: int) -> None:
+        """Write a checkpoint at the next rollout boundary, then stop the run (from a
+        signal handler: it only sets a flag)."""
+        self._stop_signal = signum
+
+    def _stop(self) -> None:
         step = self.model.num_timesteps
-        if step // self.save_freq > self._saved_at // self.save_freq:
+        if step != self._saved_at:
             self.save_checkpoint(step)
             self._saved_at = step
+        name = signal.Signals(self._stop_signal or signal.SIGINT).name
+        left = (
+            f"the checkpoint of step {step} is whole: continue with "
+            f"sb3-prl train --resume {self.run_dir}"
+            if any(found[0] == step for found in checkpoints(self.run_dir))
+            else "no checkpoint was written"
+        )
+        raise TrainingStopped(f"stopped by {name} at step {step}; {left}", self._stop_signal or 2)
+
+    def _save_if_due(self) -> None:
+        step = self.model.num_timesteps
+        if step == self._saved_at:
+            return
+        if self.by_steps:
+            due = step // self.save_freq > self._saved_at // self.save_freq
+        else:
+            due = self.clock() >= self._due_at
+        if due:
+            start = self.clock()
+            self.save_checkpoint(step)
+            self._saved_at = step
+            took = self.clock() - start
+            self.write_s.append(took)
+            self._due_at = self.clock() + max(self.every_s, took / MAX_CHECKPOINT_SHARE)
 
     def save_checkpoint(self, step: int) -> None:
         """Write the checkpoint of ``step``, then delete all but the last ``keep``."""
@@ -145,20 +215,72 @@ class RunCheckpoints(CheckpointCallback):
         prune_checkpoints(self.run_dir, step, self.keep)
 
     def _failure(self, path: Path, step: int, error: OSError) -> str:
-        """One line: the checkpoint file, what failed, and what is left to resume from."""
-        code = errno.errorcode.get(error.errno or 0, "")
-        cause = "the disk is full" if error.errno in DISK_FULL else "it cannot be written"
-        before = [found for found in checkpoints(self.run_dir) if found[0] < step]
-        left = (
-            f"the checkpoint of step {before[0][0]} is whole: free space, then "
-            f"sb3-prl train --resume {self.run_dir}"
-            if before
-            else "there is no earlier checkpoint to resume from"
+        return write_failure(path, f"the checkpoint of step {step}", self.run_dir, step, error)
+
+
+def write_failure(path: Path, what: str, run_dir: Path, step: int, error: OSError) -> str:
+    """One line: the file, what failed, and what is left to resume from (the newest
+    whole checkpoint before ``step``)."""
+    code = errno.errorcode.get(error.errno or 0, "")
+    cause = "the disk is full" if error.errno in DISK_FULL else "it cannot be written"
+    before = [found for found in checkpoints(run_dir) if found[0] < step]
+    left = (
+        f"the checkpoint of step {before[0][0]} is whole: free space, then "
+        f"sb3-prl train --resume {run_dir}"
+        if before
+        else "there is no earlier checkpoint to resume from"
+    )
+    return (
+        f"{path}: {cause} ({error.strerror or error}{', ' + code if code else ''}): "
+        f"{what} was not written; {left}"
+    )
+
+
+def save_model(model: BaseAlgorithm, path: Path, run_dir: Path) -> None:
+    """``model.save(path)`` whole or not at all (a partial file beside it, then
+    ``os.replace``); a full disk is a :class:`CheckpointWriteError` in one line."""
+    partial = path.with_name(f".{path.stem}.partial.zip")
+    try:
+        model.save(partial)
+        _fsync(partial)
+        os.replace(partial, path)
+    except OSError as error:
+        what = f"the model of step {model.num_timesteps}"
+        failure = CheckpointWriteError(
+            write_failure(path, what, run_dir, model.num_timesteps + 1, error)
         )
-        return (
-            f"{path}: {cause} ({error.strerror or error}{', ' + code if code else ''}): "
-            f"the checkpoint of step {step} was not written; {left}"
-        )
+        failure.errno = error.errno
+        raise failure from error
+    finally:
+        partial.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def stop_with_checkpoint(checkpointer: RunCheckpoints) -> Iterator[None]:
+    """While training: SIGINT (Ctrl-C) or SIGTERM asks ``checkpointer`` for a checkpoint
+    and a stop at the next rollout boundary, a few steps on; a second one stops at once
+    (KeyboardInterrupt), as if the first had not been caught. The handlers before are
+    put back after. Only the main thread may set handlers: elsewhere nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    stopping = False
+
+    def stop(signum: int, _frame: object) -> None:
+        nonlocal stopping
+        if stopping:
+            raise KeyboardInterrupt
+        stopping = True
+        checkpointer.request_stop(signum)
+        name = signal.Signals(signum).name
+        print(f"{name}: writing a checkpoint, then stopping (again to stop now)", flush=True)
+
+    previous = {signum: signal.signal(signum, stop) for signum in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def prune_checkpoints(run_dir: Path, step: int, keep: int) -> None:

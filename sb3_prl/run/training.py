@@ -12,6 +12,7 @@ loading models), :mod:`~sb3_prl.run.run_folder` (checkpoints) and :mod:`~sb3_prl
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import pickle
@@ -57,6 +58,8 @@ from sb3_prl.run.run_folder import (
     checkpoints,
     cut_monitor_logs,
     restart_monitor_log,
+    save_model,
+    stop_with_checkpoint,
 )
 from sb3_prl.run.safe_load import TRUSTED
 
@@ -120,6 +123,24 @@ def _load_checkpoint(run_dir: Path, config: TrainConfig, env: gym.Env) -> BaseAl
         print(f"resuming {run_dir} from step {model.num_timesteps} ({model_zip.name})")
         return model
     raise FileNotFoundError(f"no readable checkpoint (model + replay buffer) in {run_dir}")
+
+
+def run_checkpoints(config: TrainConfig, run_dir: Path, env: gym.Env) -> RunCheckpoints | None:
+    """The run's checkpoints, by ``config.checkpoint_freq`` steps, else (None) by
+    ``config.checkpoint_minutes``; None when ``checkpoint_freq`` is 0 (no checkpoints)."""
+    if config.checkpoint_freq is not None and config.checkpoint_freq < 0:
+        raise ConfigError(f"checkpoint_freq must be 0 or more, got {config.checkpoint_freq}")
+    if config.checkpoint_freq == 0 or (
+        config.checkpoint_freq is None and config.checkpoint_minutes <= 0
+    ):
+        return None
+    return RunCheckpoints(
+        config.checkpoint_freq or 0,
+        run_dir,
+        config.keep_checkpoints,
+        env,
+        every_s=60 * config.checkpoint_minutes,
+    )
 
 
 class RunExistsError(FileExistsError):
@@ -217,20 +238,22 @@ def _train_locked(
 
     metrics = GameMetricsCallback(group=config.subgoal_group)
     callbacks: list[Any] = [metrics]
-    if config.checkpoint_freq > 0:
-        callbacks.append(
-            RunCheckpoints(config.checkpoint_freq, run_dir, config.keep_checkpoints, env)
-        )
+    saver = run_checkpoints(config, run_dir, env)
+    if saver is not None:
+        callbacks.append(saver)
     start = time.perf_counter()
-    model.learn(
-        config.total_timesteps - model.num_timesteps,
-        callback=CallbackList(callbacks),
-        progress_bar=progress_bar,
-        reset_num_timesteps=not resume,
-    )
-    wall_s = time.perf_counter() - start
-    model.save(run_dir / "model.zip")
-    env.close()
+    try:
+        with stop_with_checkpoint(saver) if saver is not None else contextlib.nullcontext():
+            model.learn(
+                config.total_timesteps - model.num_timesteps,
+                callback=CallbackList(callbacks),
+                progress_bar=progress_bar,
+                reset_num_timesteps=not resume,
+            )
+        wall_s = time.perf_counter() - start
+        save_model(model, run_dir / "model.zip", run_dir)
+    finally:
+        env.close()
 
     eval_env = make_env(config)
     eval_seed = 10_000 + config.seed
