@@ -27,6 +27,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from sb3_prl import bundled_domains, domain_files
+from sb3_prl.core.wrapper import PlannerGuidedWrapper
 from sb3_prl.envs.keydoor import KeyDoorEnv, keydoor_atoms, keydoor_problem_file
 from sb3_prl.planning import (
     FastDownwardPlanner,
@@ -37,7 +38,6 @@ from sb3_prl.planning import (
     State,
 )
 from sb3_prl.run.script_args import parse_args
-from sb3_prl.wrapper import PlannerGuidedWrapper
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

@@ -65,9 +65,9 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from sb3_prl.common import contract as keys
-from sb3_prl.curriculum import SubgoalCurriculum
-from sb3_prl.dqn import PRLDQN
 from sb3_prl.envs.montezuma import make_montezuma_base_env, make_montezuma_env
+from sb3_prl.learn.curriculum import SubgoalCurriculum
+from sb3_prl.learn.dqn import PRLDQN
 from sb3_prl.run.script_args import comma_list, parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -142,7 +142,7 @@ def build(config: str) -> tuple[Callable[[], Any], str]:
         )
     extra: dict[str, Any] = {}
     if "nstep" in parts:
-        from sb3_prl.buffers import DictNStepReplayBuffer
+        from sb3_prl.learn.buffers import DictNStepReplayBuffer
 
         extra = {
             "replay_buffer_class": DictNStepReplayBuffer,

@@ -15,7 +15,7 @@ plays the test layouts greedily and reports, per failed game:
 - ``no-loop``: the game ended (its step limit) without a repeated state: the agent
   wandered.
 
-The games are played by the package's game loop, :func:`sb3_prl.evaluation.evaluate_games`;
+The games are played by the package's game loop, :func:`sb3_prl.core.evaluation.evaluate_games`;
 the loop finder is the policy it plays, which watches every state it acts in.
 
     python benchmarks/doorkey_loops.py --seed 0 --steps 150000 --size 8
@@ -39,8 +39,9 @@ from minigrid.minigrid_env import MiniGridEnv
 from stable_baselines3 import DQN
 
 from sb3_prl.common.contract import Predictor
+from sb3_prl.core.evaluation import evaluate_games
+from sb3_prl.core.wrapper import find_prl_wrapper
 from sb3_prl.envs.minigrid_base import LEFT, RIGHT
-from sb3_prl.evaluation import evaluate_games
 from sb3_prl.run.generalize_methods import train_method
 from sb3_prl.run.generalize_setup import (
     GeneralizeConfig,
@@ -49,7 +50,6 @@ from sb3_prl.run.generalize_setup import (
     prl_env,
 )
 from sb3_prl.run.script_args import parse_args
-from sb3_prl.wrapper import find_prl_wrapper
 
 ACTION_NAMES = ("left", "right", "forward", "pickup", "drop", "toggle", "done")
 

@@ -19,10 +19,10 @@ import torch
 from stable_baselines3 import DQN
 
 import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
+from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.keydoor import KeyDoorEnv
-from sb3_prl.evaluation import evaluate_games
 from sb3_prl.run.script_args import comma_list, parse_args
-from sb3_prl.training import KEYDOOR_DQN
+from sb3_prl.run.training import KEYDOOR_DQN
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

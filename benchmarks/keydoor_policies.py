@@ -33,10 +33,10 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 
 import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
-from sb3_prl.evaluation import evaluate_games
-from sb3_prl.hdqn import HDQN, HDQNPolicy
+from sb3_prl.core.evaluation import evaluate_games
+from sb3_prl.learn.hdqn import HDQN, HDQNPolicy
 from sb3_prl.run.script_args import parse_args
-from sb3_prl.training import KEYDOOR_DQN
+from sb3_prl.run.training import KEYDOOR_DQN
 
 Variant = Literal[
     "MultiInputPolicy", "HDQNPolicy", "HDQNPolicy-per_subgoal", "HDQN-learned", "HDQN-planner"

@@ -6,13 +6,13 @@ no restores (a curve of ``--eval-games`` games every ``--eval-freq`` steps, and
 ``--final-eval-games`` at the end, greedy and at ε = 0.05). Training games are logged too
 (one CSV row per game: real reset to door, game over or time limit).
 
-Methods: ``prl-dqn`` (stock SB3 DQN on the PRL env), ``prl-eps`` (sb3_prl.PRLDQN: ε per
+Methods: ``prl-dqn`` (stock SB3 DQN on the PRL env), ``prl-eps`` (sb3_prl.learn.PRLDQN: ε per
 subgoal), ``dqn`` (flat DQN, extrinsic reward, one game per episode), ``hdqn`` and
-``sorl-style`` (sb3_prl.HDQN, learned or planner-proposing meta-controller), and
+``sorl-style`` (sb3_prl.learn.HDQN, learned or planner-proposing meta-controller), and
 ``ppo-rnd`` (flat PPO with sb3_prl.learn.rnd.RNDReward's novelty bonus, ``--ppo-envs``
 envs in one process: the flat exploration method a user would pick instead).
 Protocols: ``standard`` (every attempt follows the game) and ``curriculum``
-(sb3_prl.curriculum.SubgoalCurriculum: archived starts per subgoal; every step counts).
+(sb3_prl.learn.curriculum.SubgoalCurriculum: archived starts per subgoal; every step counts).
 
 Each run writes, as it goes, under ``--out-dir`` (benchmarks/results/montezuma/):
 ``<run>_games.csv`` (a row per training game), ``<run>_eval.csv`` (the greedy curve),
@@ -48,14 +48,15 @@ import torch
 from gymnasium.wrappers import FilterObservation
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.utils import LinearSchedule
 
-from sb3_prl.callbacks import SubgoalMetricsCallback
 from sb3_prl.common import contract as keys
 from sb3_prl.common.errors import ConfigError
-from sb3_prl.curriculum import SubgoalCurriculum
-from sb3_prl.dqn import PRLDQN
+from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.montezuma import make_montezuma_env
-from sb3_prl.evaluation import evaluate_games
+from sb3_prl.learn.callbacks import SubgoalMetricsCallback
+from sb3_prl.learn.curriculum import SubgoalCurriculum
+from sb3_prl.learn.dqn import PRLDQN, decayed_learning_rate
 from sb3_prl.run.hyperparams import learning_rate
 from sb3_prl.run.script_args import comma_list, parse_args
 
@@ -80,7 +81,8 @@ class Args:
     frameskip: int = 4  # emulator frames per agent step
     max_game_steps: int = 27_000  # a training game's limit: ALE v5's 108,000 frames
     max_subgoal_steps: int = 200  # agent steps an attempt at a subgoal may take
-    learning_rate: str = "1e-4"  # Adam's, every method: a number, lin_X (X to 0) or lin_X_Y_F
+    learning_rate: str = "1e-4"  # Adam's, every method: a number or lin_X (X to 0)
+    learning_rate_decay: str = ""  # FINAL,FRACTION: the rate decays to FINAL over FRACTION
     buffer_size: int = 200_000  # transitions the replay buffer keeps
     learning_starts: int = 10_000  # agent steps of random play before learning
     batch_size: int = 64  # transitions per gradient step
@@ -95,7 +97,7 @@ class Args:
     focus: Literal["plan", "all"] = "plan"  # not a contract key: SubgoalCurriculum's
     """curriculum: restore subgoals of real-reset plans, or all subgoals"""
     timeout_terminates: bool = False  # a subgoal timeout is a failure, not a truncation
-    n_steps: int = 1  # n-step returns (sb3_prl.buffers.DictNStepReplayBuffer) when > 1
+    n_steps: int = 1  # n-step returns (sb3_prl.learn.buffers.DictNStepReplayBuffer) when > 1
     double_q: bool = False  # prl-eps: Double DQN targets (PRLDQN(double_q=True))
     target_update_interval: int = 2_000  # agent steps between two target-network updates
     tau: float = 1.0  # the target's update: 1 copies, < 1 is a Polyak average (DQN's tau)
@@ -150,7 +152,7 @@ def make_env(method: str, protocol: str, args: Args, *, evaluation: bool = False
 
 def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
     hyper: dict[str, Any] = {
-        "learning_rate": learning_rate(args.learning_rate, "--learning-rate"),
+        "learning_rate": run_learning_rate(args),
         "buffer_size": args.buffer_size,
         "learning_starts": args.learning_starts,
         "batch_size": args.batch_size,
@@ -167,7 +169,7 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
     if args.fused_adam:
         hyper["policy_kwargs"]["optimizer_kwargs"] = {"fused": True}
     if args.n_steps > 1:
-        from sb3_prl.buffers import DictNStepReplayBuffer
+        from sb3_prl.learn.buffers import DictNStepReplayBuffer
 
         hyper["replay_buffer_class"] = DictNStepReplayBuffer
         hyper["replay_buffer_kwargs"] = {"n_steps": args.n_steps, "gamma": args.gamma}
@@ -203,7 +205,7 @@ def make_model(method: str, env: gym.Env, args: Args, seed: int) -> Any:
             device=args.device,
             policy_kwargs=hyper["policy_kwargs"],
         )
-    from sb3_prl.hdqn import HDQN
+    from sb3_prl.learn.hdqn import HDQN
 
     meta = "planner" if method == "sorl-style" else "learned"
     return HDQN("HDQNPolicy", env, meta=meta, **hyper)
@@ -305,9 +307,29 @@ def portable(settings: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def run_learning_rate(args: Args) -> float | LinearSchedule:
+    """``--learning-rate``, decayed as ``--learning-rate-decay`` says (PRLDQN's
+    ``learning_rate_decay``, given to every method as its schedule).
+
+    :raises ConfigError: naming the flag and the value at fault.
+    """
+    rate = learning_rate(args.learning_rate, "--learning-rate")
+    if not args.learning_rate_decay:
+        return rate
+    final, _, fraction = args.learning_rate_decay.partition(",")
+    try:
+        decay = {"final": float(final), "fraction": float(fraction)}
+        return decayed_learning_rate(rate, decay)
+    except ValueError as error:
+        raise ConfigError(
+            f"--learning-rate-decay={args.learning_rate_decay!r}: FINAL,FRACTION is needed "
+            f"(a rate in (0, --learning-rate], a fraction in (0, 1]): {error}"
+        ) from None
+
+
 def settings_record(args: Args) -> dict[str, Any]:
     """The run's settings as its JSON keeps them: portable paths, and a learning rate
-    that is a number stored as one (a ``lin_...`` schedule stays its string)."""
+    that is a number stored as one (a ``lin_X`` schedule stays its string)."""
     settings = portable(asdict(args))
     rate = learning_rate(args.learning_rate, "--learning-rate")
     if isinstance(rate, float):
@@ -488,7 +510,7 @@ def summarize(out: Path) -> list[dict[str, Any]]:
 def main(args: Args) -> None:
     torch.set_num_threads(args.threads)
     try:  # a bad value fails before any run
-        learning_rate(args.learning_rate, "--learning-rate")
+        run_learning_rate(args)
     except ConfigError as error:
         raise SystemExit(f"montezuma.py: {error}") from None
     out = Path(args.out_dir)

@@ -74,7 +74,7 @@ ROWS = [
         "the same, learning rate lin_2e-4_1e-4_0.3 (2e-4 down to 1e-4 by 300k, then 1e-4)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k_standard",
         f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
-        "--exploration-final-eps 0.01 --learning-rate lin_2e-4_1e-4_0.3 "
+        "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 1e-4,0.3 "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k "
         "--steps 1000000 --seeds S",
     ),
@@ -82,7 +82,7 @@ ROWS = [
         "the same, learning rate lin_2e-4_5e-5_0.5 (2e-4 down to 5e-5 by 500k, then 5e-5)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to5e-5at500k_standard",
         f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
-        "--exploration-final-eps 0.01 --learning-rate lin_2e-4_5e-5_0.5 "
+        "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 5e-5,0.5 "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to5e-5at500k "
         "--steps 1000000 --seeds S",
     ),
@@ -90,7 +90,8 @@ ROWS = [
         "the same (decayed rate) with Adam's fused kernel (the same update to float rounding)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+fusedadam_standard",
         f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
-        "--exploration-final-eps 0.01 --learning-rate lin_2e-4_1e-4_0.3 --fused-adam "
+        "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 1e-4,0.3 "
+        "--fused-adam "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+fusedadam "
         "--steps 1000000 --seeds S",
     ),
@@ -98,7 +99,8 @@ ROWS = [
         "the same (decayed rate) with a replay buffer of 500k transitions (200k above)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+buf500k_standard",
         f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
-        "--exploration-final-eps 0.01 --learning-rate lin_2e-4_1e-4_0.3 --buffer-size 500000 "
+        "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 1e-4,0.3 "
+        "--buffer-size 500000 "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+buf500k "
         "--steps 1000000 --seeds S",
     ),
@@ -130,7 +132,8 @@ ROWS = [
         "prl_dqn.yml's recipe (the decayed rate) with W read from the screen (pixels; RAM obs)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+pxdet_standard",
         f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
-        "--exploration-final-eps 0.01 --learning-rate lin_2e-4_1e-4_0.3 --detector pixels "
+        "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 1e-4,0.3 "
+        "--detector pixels "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+pxdet "
         "--steps 1000000 --seeds S",
     ),
@@ -139,7 +142,8 @@ ROWS = [
         "and walk rules)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+pxfirst_standard",
         f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
-        "--exploration-final-eps 0.01 --learning-rate lin_2e-4_1e-4_0.3 --detector pixels "
+        "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 1e-4,0.3 "
+        "--detector pixels "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+pxfirst "
         "--steps 1000000 --seeds S",
     ),

@@ -25,9 +25,9 @@ from pathlib import Path
 
 import torch
 
-from sb3_prl.dqn import PRLDQN
+from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.montezuma import make_montezuma_env
-from sb3_prl.evaluation import evaluate_games
+from sb3_prl.learn.dqn import PRLDQN
 from sb3_prl.run.script_args import parse_args
 
 RESULTS = Path(__file__).resolve().parent / "results"

@@ -12,7 +12,7 @@ then the fall, with sticky actions off), snapshots it, and plays a trained polic
 back on, so the games differ): how often a door opens, in how many steps, and with which
 plan. Then the same policy plays the same number of whole games from real resets, for
 comparison. Greedy, and at ε = 0.05. Every game is played by the package's game loop,
-:func:`sb3_prl.evaluation.evaluate_games` (its ``start`` and ``epsilon``).
+:func:`sb3_prl.core.evaluation.evaluate_games` (its ``start`` and ``epsilon``).
 
     python benchmarks/montezuma_respawn.py --model benchmarks/results/montezuma/RUN_model.zip
 
@@ -34,10 +34,11 @@ import torch
 from stable_baselines3 import DQN
 
 from sb3_prl.common import contract as keys
+from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
+from sb3_prl.core.snapshots import PRLState
+from sb3_prl.core.wrapper import find_prl_wrapper
 from sb3_prl.envs.montezuma import make_montezuma_env
-from sb3_prl.evaluation import GameEvaluation, evaluate_games
 from sb3_prl.run.script_args import parse_args
-from sb3_prl.wrapper import PRLState, find_prl_wrapper
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PATH_FILE = Path(__file__).resolve().parents[1] / "tests" / "data" / "montezuma_path.json"
@@ -88,7 +89,7 @@ def respawn_with_key(env: gym.Env, seed: int) -> tuple[PRLState, list[str]]:
             *_, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
                 _, info = env.reset()
-                state = prl.state
+                state = prl.source.state
                 if "(has-key)" in state and "(alive)" in state and info["lives"] < 5:
                     return prl.get_state(), start_plan
         raise RuntimeError("the fall after the key did not end in a respawn with the key")

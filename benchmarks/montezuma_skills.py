@@ -60,12 +60,13 @@ import torch
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_prl.buffers import DictNStepReplayBuffer
 from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
+from sb3_prl.core.snapshots import PRLState
+from sb3_prl.core.wrapper import PlannerGuidedWrapper, find_prl_wrapper
 from sb3_prl.envs.montezuma import make_montezuma_env
+from sb3_prl.learn.buffers import DictNStepReplayBuffer
 from sb3_prl.run.script_args import comma_list, parse_args
-from sb3_prl.wrapper import PlannerGuidedWrapper, PRLState, find_prl_wrapper
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -104,7 +105,7 @@ class Args:
     exploration_fraction: float = 0.3  # of the skill's budget: ε anneals 1 -> final eps
     exploration_final_eps: float = 0.05  # the ε that schedule ends at
     timeout_terminates: bool = False  # a subgoal timeout is a failure, not a truncation
-    n_steps: int = 1  # n-step returns (sb3_prl.buffers.DictNStepReplayBuffer) when > 1
+    n_steps: int = 1  # n-step returns (sb3_prl.learn.buffers.DictNStepReplayBuffer) when > 1
     out: str = str(RESULTS / "montezuma_skills.json")  # the JSON records (a CSV beside it)
     threads: int = 1  # torch threads: one is fastest for these small nets on 2 cores
 
@@ -194,10 +195,11 @@ def _ram(env: gym.Env) -> np.ndarray:
 class StartFrom(gym.Wrapper):
     """Every reset restores one skill's start: each episode is one attempt at that skill.
 
-    A restore alone is enough, whatever the last attempt did: a death ends the attempt
-    (a deviation) long before the lives run out, and opening the door ends the PRL game
-    (the planning goal) but not the ALE one, so the base env never ends and Monitor never
-    asks for a real reset. A seeded reset is a real one first, to seed the sticky actions.
+    A restore alone is enough after most attempts: a death ends the attempt (a deviation)
+    long before the lives run out. Opening the door ends the PRL game (the planning goal),
+    whose row Monitor then writes and after which it asks for a real reset, so that reset
+    comes first there, and the restore after it. A seeded reset is a real one too, to
+    seed the sticky actions.
     """
 
     def __init__(self, env: gym.Env, start: SkillStart) -> None:
@@ -206,12 +208,19 @@ class StartFrom(gym.Wrapper):
         assert prl is not None
         self.prl: PlannerGuidedWrapper = prl
         self.start = start
+        self._game_over = False
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._game_over = keys.GAME_EPISODE in info
+        return obs, float(reward), terminated, truncated, info
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
-        if seed is not None:
+        if seed is not None or self._game_over:
             self.env.reset(seed=seed)
+        self._game_over = False
         return self.prl.restore(self.start.snapshot)
 
 

@@ -21,10 +21,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from sb3_prl.publish import build_model_repo
 from sb3_prl.run.config import TrainConfig, apply_zoo_defaults
+from sb3_prl.run.publish import build_model_repo
 from sb3_prl.run.script_args import parse_args
-from sb3_prl.sources import ModelSource
+from sb3_prl.run.sources import ModelSource
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "sb3_prl/MontezumaRevenge-PRL-v0"

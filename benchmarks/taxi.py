@@ -5,7 +5,7 @@ default dynamics are Taxi-v3's), with the same one-hot observation. PRL-DQN lear
 planner's subgoals (one move, a pick-up, a drop-off) from the intrinsic reward; flat DQN
 learns from Taxi's reward. Every ``eval_every`` steps the greedy policy plays the same
 ``eval_games`` episodes (seeds 0..n-1, with the package's game loop,
-:func:`sb3_prl.evaluation.evaluate_games`), and its mean extrinsic return is
+:func:`sb3_prl.core.evaluation.evaluate_games`), and its mean extrinsic return is
 compared with the optimal mean return of those episodes (breadth-first search over
 Taxi's transition table). A run stops once it is optimal on ``confirm`` evaluations in
 a row, or at ``max_steps``.
@@ -31,8 +31,8 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_prl.common.contract import Predictor
+from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.taxi import ENV_ID, make_taxi_base_env, make_taxi_prl_env
-from sb3_prl.evaluation import evaluate_games
 from sb3_prl.run.script_args import comma_list, parse_args
 
 PRL_DQN: dict[str, Any] = {

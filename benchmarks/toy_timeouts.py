@@ -30,7 +30,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
 from sb3_prl.common import contract as keys
-from sb3_prl.evaluation import evaluate_games
+from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.run.hyperparams import zoo_hyperparams
 from sb3_prl.run.script_args import comma_list, parse_args
 

@@ -14,9 +14,8 @@ import gymnasium as gym
 from stable_baselines3 import DQN
 from stable_baselines3.common.monitor import Monitor
 
-from sb3_prl import PlannerGuidedWrapper, domain_files
-from sb3_prl.evaluation import evaluate_games
-from sb3_prl.zoo import zoo_hyperparams
+from sb3_prl import PlannerGuidedWrapper, domain_files, evaluate_games
+from sb3_prl.run.hyperparams import zoo_hyperparams
 
 
 @dataclass

@@ -18,8 +18,9 @@ import torch
 from stable_baselines3 import DQN
 
 import sb3_prl  # noqa: F401  (registers sb3_prl/MontezumaRevenge-PRL-v0)
-from sb3_prl.callbacks import SubgoalMetricsCallback
-from sb3_prl.zoo import zoo_entry, zoo_hyperparams
+from sb3_prl.learn import SubgoalMetricsCallback
+from sb3_prl.run.hyperparams import zoo_hyperparams
+from sb3_prl.run.zoo_files import zoo_entry
 
 ENV_ID = "sb3_prl/MontezumaRevenge-PRL-v0"
 

@@ -4,62 +4,36 @@ A classical planner reads a PDDL domain, plans from the symbolic state of the en
 hands the plan to a deep RL agent one subgoal at a time.
 
 Importing the package registers its gymnasium ids under the ``sb3_prl/`` namespace, as
-Minigrid does (and as rl-zoo's ``--gym-packages sb3_prl`` expects): that imports
-gymnasium, and nothing heavier. Every public name is a lazy attribute, so ``import
-sb3_prl.planning`` loads neither torch nor SB3, and the planning room works where
-gymnasium is not installed at all (there is no registry to register in then).
+Minigrid does (and as rl-zoo's ``--gym-packages sb3_prl`` expects). The names here are
+the gym layer (the wrapper, the planners, the game loop); they load neither torch nor
+SB3, so ``import sb3_prl.planning`` stays light. The algorithms and the other learning
+levers are in :mod:`sb3_prl.learn`, the run tooling (train, publish, load) in
+:mod:`sb3_prl.run`. Where gymnasium is not installed, the planning room works alone:
+there is no wrapper and no registry then.
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
-
-__version__ = "0.1.0"
-
-# public name -> the module that defines it
-_LAZY_ATTRIBUTES = {
-    "HDQN": "sb3_prl.learn.hdqn",
-    "HDQNPolicy": "sb3_prl.learn.hdqn",
-    "PlannerGuidedWrapper": "sb3_prl.core.wrapper",
-    "Subgoal": "sb3_prl.core.goals",
-    "default_subgoal": "sb3_prl.core.goals",
-    "bundled_domains": "sb3_prl.planning.domains",
-    "domain_files": "sb3_prl.planning.domains",
-    "FastDownwardPlanner": "sb3_prl.planning",
-    "GroundAction": "sb3_prl.planning",
-    "GroundedTask": "sb3_prl.planning",
-    "Plan": "sb3_prl.planning",
-    "PlanStatus": "sb3_prl.planning",
-    "Planner": "sb3_prl.planning",
-    "PyperplanPlanner": "sb3_prl.planning",
-    "SubgoalOutcome": "sb3_prl.common.contract",
-    "GameEpisode": "sb3_prl.common.contract",
-}
-# Sub-modules imported on first use as attributes: ``import sb3_prl;
-# sb3_prl.run.publish.load_published(...)`` works without slowing down ``import sb3_prl``.
-_LAZY_MODULES = (
-    "publish",
-    "training",
-    "evaluation",
-    "sources",
-    "zoo",
-    "safe_load",
-    "video",
-    "envs",
-    "planning",
-    "common",
-    "wrapper",
-    "hdqn",
+from sb3_prl.common.contract import GameEpisode, SubgoalOutcome
+from sb3_prl.planning import (
+    FastDownwardPlanner,
+    GroundAction,
+    GroundedTask,
+    Plan,
+    Planner,
+    PlanStatus,
+    PyperplanPlanner,
 )
+from sb3_prl.planning.domains import bundled_domains, domain_files
+from sb3_prl.planning.subgoals import Subgoal, default_subgoal
+
+__version__ = "0.2.0"
 
 __all__ = [
-    "HDQN",
     "FastDownwardPlanner",
     "GameEpisode",
     "GroundAction",
     "GroundedTask",
-    "HDQNPolicy",
     "Plan",
     "PlanStatus",
     "Planner",
@@ -71,42 +45,17 @@ __all__ = [
     "bundled_domains",
     "default_subgoal",
     "domain_files",
+    "evaluate_games",
 ]
 
-if TYPE_CHECKING:  # what the lazy attributes are, for type checkers and editors
-    from sb3_prl.common.contract import GameEpisode, SubgoalOutcome
-    from sb3_prl.core.goals import Subgoal, default_subgoal
-    from sb3_prl.core.wrapper import PlannerGuidedWrapper
-    from sb3_prl.learn.hdqn import HDQN, HDQNPolicy
-    from sb3_prl.planning import (
-        FastDownwardPlanner,
-        GroundAction,
-        GroundedTask,
-        Plan,
-        Planner,
-        PlanStatus,
-        PyperplanPlanner,
-    )
-    from sb3_prl.planning.domains import bundled_domains, domain_files
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY_ATTRIBUTES:
-        return getattr(importlib.import_module(_LAZY_ATTRIBUTES[name]), name)
-    if name in _LAZY_MODULES:
-        return importlib.import_module(f"sb3_prl.{name}")
-    raise AttributeError(f"module 'sb3_prl' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_LAZY_ATTRIBUTES, *_LAZY_MODULES})
-
-
-# ---------------------------------------------------------------- id registration
-try:  # sb3_prl.registration imports gymnasium alone; an env's module loads when it is made
-    from sb3_prl import registration
+try:
+    import gymnasium  # noqa: F401  (the gym layer needs it; the planning room does not)
 except ModuleNotFoundError as error:  # no gymnasium: planning alone still works
     if error.name != "gymnasium":
         raise
 else:
-    registration.register_envs()
+    from sb3_prl.core.evaluation import evaluate_games
+    from sb3_prl.core.wrapper import PlannerGuidedWrapper
+    from sb3_prl.registration import register_envs
+
+    register_envs()

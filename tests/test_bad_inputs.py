@@ -14,12 +14,11 @@ import numpy as np
 import pytest
 from pyperplan import grounding
 
-import sb3_prl.cli
-from sb3_prl.cli import main
+import sb3_prl.run.cli
 from sb3_prl.common.errors import ConfigError
 from sb3_prl.common.finite import NonFiniteError
 from sb3_prl.common.imports import resolve_callable
-from sb3_prl.domains import domain_files, resolve_pddl
+from sb3_prl.core.wrapper import PlannerGuidedWrapper
 from sb3_prl.envs.keydoor import KeyDoorEnv, keydoor_atoms
 from sb3_prl.planning import (
     AtomsError,
@@ -29,8 +28,10 @@ from sb3_prl.planning import (
     Plan,
     PlannerCrashedError,
 )
-from sb3_prl.sources import open_model_source
-from sb3_prl.training import (
+from sb3_prl.planning.domains import domain_files, resolve_pddl
+from sb3_prl.run.cli import main
+from sb3_prl.run.sources import open_model_source
+from sb3_prl.run.training import (
     TrainConfig,
     _load_checkpoint,
     build_model,
@@ -38,7 +39,6 @@ from sb3_prl.training import (
     load_config,
     make_env,
 )
-from sb3_prl.wrapper import PlannerGuidedWrapper
 
 DOMAIN, PROBLEM = domain_files("keydoor")
 
@@ -318,7 +318,7 @@ def test_the_cli_reports_bad_input_in_one_line_but_lets_a_bug_raise(
     def buggy(args: object) -> int:
         raise ValueError("an internal bug, not the user's input")
 
-    monkeypatch.setattr(sb3_prl.cli, "_plan", buggy)
+    monkeypatch.setattr(sb3_prl.run.cli, "_plan", buggy)
     with pytest.raises(ValueError, match="an internal bug"):
         main(["plan", str(DOMAIN), str(PROBLEM)])
 
@@ -346,23 +346,19 @@ def test_a_learning_rate_is_a_number_or_rl_zoos_linear_schedule() -> None:
         assert repr(bad) in str(error.value) and why in str(error.value)
 
 
-def test_a_learning_rate_can_decay_to_a_floor_over_part_of_the_run() -> None:
-    from sb3_prl.run.hyperparams import algo_kwargs, learning_rate
+def test_a_learning_rate_that_decays_to_a_floor_has_one_spelling() -> None:
+    """``learning_rate_decay`` beside a number (which rl-zoo reads too); the older
+    ``lin_X_Y_F`` is refused with the spelling to use instead."""
+    from sb3_prl.learn.dqn import decayed_learning_rate
+    from sb3_prl.run.hyperparams import learning_rate
 
     # 2e-4 down to 1e-4 over the first 30% of the run (SB3's progress runs from 1 to 0),
     # then 1e-4 to the end.
-    schedule = algo_kwargs({"learning_rate": "lin_2e-4_1e-4_0.3"})["learning_rate"]
+    schedule = decayed_learning_rate(2e-4, {"final": 1e-4, "fraction": 0.3})
     assert schedule(1.0) == pytest.approx(2e-4)
     assert schedule(0.85) == pytest.approx(1.5e-4)
     assert schedule(0.7) == pytest.approx(1e-4) and schedule(0.0) == pytest.approx(1e-4)
-    for bad, why in (
-        ("lin_2e-4_1e-4", "lin_X_Y_F"),
-        ("lin_2e-4_1e-4_0.3_1", "lin_X_Y_F"),
-        ("lin_2e-4_0_0.3", "> 0"),
-        ("lin_2e-4_1e-4_0", "(0, 1]"),
-        ("lin_2e-4_1e-4_1.5", "(0, 1]"),
-        ("lin_2e-4_1e-4_soon", "a number"),
-    ):
+    for bad in ("lin_2e-4_1e-4_0.3", "lin_2e-4_1e-4"):
         with pytest.raises(ConfigError, match="learning_rate=") as error:
             learning_rate(bad)
-        assert repr(bad) in str(error.value) and why in str(error.value)
+        assert repr(bad) in str(error.value) and "learning_rate_decay" in str(error.value)

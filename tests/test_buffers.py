@@ -13,12 +13,13 @@ from gymnasium import spaces
 from stable_baselines3 import DQN
 from stable_baselines3.common.buffers import DictReplayBuffer, NStepReplayBuffer
 
-from sb3_prl import buffers
-from sb3_prl.buffers import DictNStepReplayBuffer
+from sb3_prl.core.evaluation import evaluate_games
+from sb3_prl.core.wrapper import PlannerGuidedWrapper
 from sb3_prl.envs.keydoor import LEFT, PICKUP, RIGHT, make_keydoor_prl_env
-from sb3_prl.evaluation import evaluate_games
-from sb3_prl.training import KEYDOOR_DQN
-from sb3_prl.wrapper import PlannerGuidedWrapper, default_subgoal
+from sb3_prl.learn import buffers
+from sb3_prl.learn.buffers import DictNStepReplayBuffer
+from sb3_prl.planning.subgoals import default_subgoal
+from sb3_prl.run.training import KEYDOOR_DQN
 
 BOX = spaces.Box(-10.0, 10.0, shape=(3,), dtype=np.float32)
 DICT = spaces.Dict({"observation": BOX, "desired_goal": BOX})
@@ -206,7 +207,9 @@ def test_uniform_sampling_keeps_the_buffers_own_goal_shares() -> None:
 
 # ---------------------------------------------------------------------------- hindsight
 def goal_of(env: PlannerGuidedWrapper, action: str) -> np.ndarray:
-    return env.encode_subgoal(default_subgoal(env.task.action_by_name[action], env.state))
+    return env.encoding.encode_subgoal(
+        default_subgoal(env.task.action_by_name[action], env.source.state)
+    )
 
 
 def play(
@@ -271,9 +274,9 @@ def beside_the_open_door(**kwargs: Any) -> PlannerGuidedWrapper:
     env.unwrapped.set_state(((2, 3), True, True))  # type: ignore[attr-defined]
     env.step(PICKUP)  # the wrapper reads the new state
     env.reset()
-    opened = default_subgoal(env.task.action_by_name["(open c2-3 c3-3)"], env.state)
-    assert env.task.action_by_name["(open c2-3 c3-3)"].applicable(env.state)
-    assert opened.reached(env.state)
+    opened = default_subgoal(env.task.action_by_name["(open c2-3 c3-3)"], env.source.state)
+    assert env.task.action_by_name["(open c2-3 c3-3)"].applicable(env.source.state)
+    assert opened.reached(env.source.state)
     return env
 
 

@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 from sb3_prl import domain_files
-from sb3_prl.cli import main
+from sb3_prl.run.cli import main
 
 CONFIGS = Path(__file__).resolve().parent.parent / "zoo_configs"
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -42,7 +42,7 @@ def test_train_saves_model_config_monitor_and_curve(tmp_path: Path) -> None:
         [
             sys.executable,
             "-m",
-            "sb3_prl.cli",
+            "sb3_prl.run.cli",
             "train",
             "--steps",
             "800",
@@ -78,7 +78,7 @@ def test_train_saves_model_config_monitor_and_curve(tmp_path: Path) -> None:
 
 def test_train_rejects_bad_json_kwargs() -> None:
     result = subprocess.run(
-        [sys.executable, "-m", "sb3_prl.cli", "train", "--env-kwargs", "{size: 9}"],
+        [sys.executable, "-m", "sb3_prl.run.cli", "train", "--env-kwargs", "{size: 9}"],
         capture_output=True,
         text=True,
     )
@@ -95,7 +95,7 @@ def sb3_prl(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from sb3_prl.training import TrainConfig, train
+    from sb3_prl.run.training import TrainConfig, train
 
     runs = tmp_path_factory.mktemp("runs")
     config = TrainConfig(
@@ -153,7 +153,7 @@ def test_evaluate_a_bare_zip_without_env_says_to_pass_env(run_dir: Path, tmp_pat
 
 
 def test_zoo_yaml_is_read_safely(tmp_path: Path, run_dir: Path) -> None:
-    from sb3_prl.zoo import read_yaml
+    from sb3_prl.run.zoo import read_yaml
 
     zoo = zoo_folder(tmp_path, run_dir / "model.zip")
     args = read_yaml(zoo / "sb3_prl-KeyDoor-v0" / "args.yml")
@@ -302,13 +302,13 @@ def test_train_on_a_users_plain_registered_env_with_gym_packages(tmp_path: Path)
     rows = (run / "train-from-0.monitor.csv").read_text().splitlines()[2:]
     assert rows and all(int(float(row.split(",")[1])) > 1 for row in rows)
     # A 'module:Env-v0' id makes a run folder name without ':'.
-    from sb3_prl.training import TrainConfig
+    from sb3_prl.run.training import TrainConfig
 
     assert TrainConfig(env_id="mygrid:MyGrid-PRL-v0").run_name() == "dqn-mygrid-MyGrid-PRL-v0-seed0"
 
 
 def test_zoo_configs_are_the_one_source_of_hyperparameters(tmp_path: Path) -> None:
-    from sb3_prl.training import KEYDOOR_DQN
+    from sb3_prl.run.training import KEYDOOR_DQN
 
     entry = yaml.safe_load((CONFIGS / "dqn.yml").read_text())["sb3_prl/KeyDoor-PRL-v0"]
     expected = {k: v for k, v in entry.items() if k not in ("policy", "n_timesteps")}
@@ -327,7 +327,7 @@ def test_zoo_configs_are_the_one_source_of_hyperparameters(tmp_path: Path) -> No
 def test_defaults_the_help_states_and_one_torch_thread(run_dir: Path) -> None:
     import torch
 
-    from sb3_prl import cli, training
+    from sb3_prl.run import cli, training
 
     assert cli.DEFAULT_EVAL_GAMES == training.DEFAULT_EVAL_GAMES == 50
     parser = cli._build_parser()
@@ -337,9 +337,3 @@ def test_defaults_the_help_states_and_one_torch_thread(run_dir: Path) -> None:
     torch.set_num_threads(2)
     assert main(["evaluate", str(run_dir), "--games", "1"]) == 0
     assert torch.get_num_threads() == 1
-
-
-def test_sb3_prl_publish_is_an_attribute_after_import_sb3_prl() -> None:
-    code = "import sb3_prl; print(sb3_prl.publish.load_published.__name__)"
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert result.returncode == 0 and result.stdout.strip() == "load_published", result.stderr

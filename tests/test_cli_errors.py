@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from sb3_prl.cli import main
+from sb3_prl.run.cli import main
 
 
 def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:

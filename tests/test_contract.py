@@ -16,7 +16,6 @@ import pytest
 from stable_baselines3 import DQN
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-import sb3_prl
 from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import (
     ATTEMPT_OUTCOMES,
@@ -27,8 +26,8 @@ from sb3_prl.common.contract import (
     attempt_outcome,
 )
 from sb3_prl.envs.keydoor import OPEN, make_keydoor_prl_env
-from sb3_prl.hdqn import HDQN
-from sb3_prl.training import KEYDOOR_DQN
+from sb3_prl.learn.hdqn import HDQN
+from sb3_prl.run.training import KEYDOOR_DQN
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "sb3_prl/KeyDoor-PRL-v0"
@@ -114,7 +113,7 @@ def test_one_normaliser_for_atoms_wrapper_subgoals_and_hdqn() -> None:
     # atoms accept any case; so do the wrapper's and HDQN's subgoal names
     assert task.state(["(AT C1-5)"]) == frozenset({"(at c1-5)"})
     obs = env.set_subgoal("Move C1-5 C1-4")
-    assert obs["desired_goal"][env.facts.index("(at c1-4)")] == 1.0
+    assert obs["desired_goal"][env.encoding.facts.index("(at c1-4)")] == 1.0
     model = HDQN("HDQNPolicy", gym.make(ENV_ID), subgoals=["Move C1-5 c1-4", "PICKUP c1-1"])
     assert model.subgoal_names == ["(move c1-5 c1-4)", "(pickup c1-1)"]
     goal = env.set_subgoal("PICKUP c1-1")["desired_goal"]
@@ -178,7 +177,7 @@ def test_import_sb3_prl_registers_the_ids_itself_with_no_import_hook() -> None:
         "import gymnasium as gym\nimport sb3_prl",
         # gymnasium first imported half-way through an sb3_prl module: no import cycle
         "import sb3_prl.envs.keydoor\nimport gymnasium as gym",
-        "from sb3_prl.wrapper import PlannerGuidedWrapper\nimport gymnasium as gym",
+        "from sb3_prl.core.wrapper import PlannerGuidedWrapper\nimport gymnasium as gym",
     ],
 )
 def test_import_sb3_prl_registers_the_ids_in_either_order(order: str) -> None:
@@ -191,12 +190,40 @@ def test_import_sb3_prl_registers_the_ids_in_either_order(order: str) -> None:
     assert result.stdout.split(maxsplit=1) == ["8", "(move c1-5 c1-4)\n"]
 
 
-def test_the_top_level_names_are_lazy_and_complete() -> None:
-    assert set(sb3_prl.__all__) == {"__version__", *sb3_prl._LAZY_ATTRIBUTES}
-    for name in sb3_prl._LAZY_ATTRIBUTES:
-        assert getattr(sb3_prl, name).__name__ == name
-    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
-        sb3_prl.nothing  # noqa: B018
+DOCUMENTED = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+DOCUMENTED += sorted((ROOT / "models").glob("*/README.md"))
+
+
+def _documented_imports() -> list[str]:
+    """Every ``import sb3_prl...``/``from sb3_prl... import ...`` line the docs show."""
+    found: dict[str, None] = {}
+    for path in DOCUMENTED:
+        for line in path.read_text().splitlines():
+            code = line.strip().removeprefix(">>> ")
+            if code.startswith(("import sb3_prl", "from sb3_prl")) and "(" not in code:
+                found[code] = None
+    return list(found)
+
+
+def test_every_import_the_docs_show_works_in_a_fresh_interpreter() -> None:
+    imports = _documented_imports()
+    assert len(imports) >= 4 and "from sb3_prl.learn import PRLDQN" in " ".join(imports)
+    for code in imports:
+        result = _run(code)
+        assert result.returncode == 0, f"{code}: {result.stderr.strip().splitlines()[-1:]}"
+
+
+def test_the_public_names_are_listed_once_and_each_resolves() -> None:
+    import sb3_prl.learn
+
+    for package in (sb3_prl, sb3_prl.learn):
+        assert len(package.__all__) == len(set(package.__all__))
+        for name in package.__all__:
+            value = getattr(package, name)
+            assert name == "__version__" or value.__name__ == name
+    for name in ("PRLDQN", "DictNStepReplayBuffer", "SubgoalCurriculum", "HDQN"):
+        assert name in sb3_prl.learn.__all__
+    assert "PlannerGuidedWrapper" in sb3_prl.__all__ and "evaluate_games" in sb3_prl.__all__
 
 
 def _imports(path: Path, package: str) -> set[str]:
@@ -232,16 +259,9 @@ def test_the_planning_modules_import_each_other_without_a_cycle() -> None:
     assert "sb3_prl.planning.base" in graph["sb3_prl.planning.fast_downward"]
 
 
-def test_the_moved_names_are_still_importable_from_the_wrapper() -> None:
-    from sb3_prl.wrapper import (  # noqa: F401
-        PlannerGuidedWrapper,
-        PRLState,
-        Subgoal,
-        default_subgoal,
-        find_prl_wrapper,
-        resolve_callable,
-        resolve_pddl,
-    )
+def test_a_snapshot_names_its_subgoal_type() -> None:
+    from sb3_prl.core.snapshots import PRLState
+    from sb3_prl.planning.subgoals import Subgoal
 
     assert typing.get_type_hints(PRLState)["subgoal"] is Subgoal
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sb3_prl.curriculum import SubgoalCurriculum
-from sb3_prl.dqn import PRLDQN
+from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.keydoor import DOWN, make_keydoor_prl_env
-from sb3_prl.evaluation import evaluate_games
+from sb3_prl.learn.curriculum import SubgoalCurriculum
+from sb3_prl.learn.dqn import PRLDQN
 
 
 def fail_once(env: SubgoalCurriculum, seed: int = 0) -> dict:  # type: ignore[type-arg]
@@ -183,7 +183,7 @@ def test_games_stay_counted_right_in_subprocesses() -> None:
             if "game_episode" in info:
                 lengths[i] += info["game_episode"]["l"]
                 restores[i] += info["game_episode"]["restores"]
-    in_progress = [prl._game_length for prl in env.get_attr("prl")]
+    in_progress = [prl.games.length for prl in env.get_attr("prl")]
     env.close()
     assert [done + now for done, now in zip(lengths, in_progress, strict=True)] == [steps] * 2
     assert sum(restores) > 0

@@ -16,13 +16,14 @@ MODULES = [
     "sb3_prl.common.contract",
     "sb3_prl.common.imports",
     "sb3_prl.common.statistics",
-    "sb3_prl.goals",
+    "sb3_prl.core.goals",
     "sb3_prl.core.reward",
     "sb3_prl.planning.subgoals",
-    "sb3_prl.exploration",
+    "sb3_prl.learn.exploration",
     "sb3_prl.planning.task",
-    "sb3_prl.buffers",
+    "sb3_prl.learn.buffers",
     "sb3_prl.learn.rnd",
+    "sb3_prl.learn",
 ]
 
 

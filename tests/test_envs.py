@@ -21,7 +21,7 @@ from sb3_prl.envs import register_envs
 
 ALL_IDS = sorted(env_id for env_id in gym.registry if env_id.startswith("sb3_prl/"))
 # ale-py's ALEInterface does not pickle, nor does gymnasium's DtypeObservation (a
-# lambda): a Montezuma env is copied by snapshot (sb3_prl.snapshots), and SubprocVecEnv
+# lambda): a Montezuma env is copied by snapshot (sb3_prl.core.snapshots), and SubprocVecEnv
 # pickles the env's factory, never the env.
 UNPICKLABLE = {"sb3_prl/MontezumaRevenge-PRL-v0", "sb3_prl/MontezumaRevenge-RAM-v0"}
 UNCOPYABLE = {"sb3_prl/MontezumaRevenge-PRL-v0"}

@@ -12,9 +12,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from sb3_prl.core.evaluation import evaluate_games
+from sb3_prl.core.wrapper import PlannerGuidedWrapper, find_prl_wrapper
 from sb3_prl.envs.keydoor import OPEN, PICKUP, UP, KeyDoorEnv, make_keydoor_prl_env
-from sb3_prl.evaluation import evaluate_games
-from sb3_prl.wrapper import PlannerGuidedWrapper, find_prl_wrapper
 
 STEPS = {(0, -1): UP, (1, 0): 1, (0, 1): 2, (-1, 0): 3}  # (dx, dy) -> the move's action
 
@@ -99,7 +99,7 @@ def test_games_from_a_snapshot_begin_there_and_are_counted_from_the_restore() ->
     prl = player.prl
     obs, _ = env.reset(seed=0)
     to_key = 0  # the perfect player's steps from the start to holding the key
-    while "(has-key)" not in prl.state:
+    while "(has-key)" not in prl.source.state:
         *_, terminated, truncated, _ = env.step(player.predict(obs)[0])
         to_key += 1
         if terminated or truncated:

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from stable_baselines3 import DQN
 
-from sb3_prl import HDQN
-from sb3_prl.dqn import PRLDQN
 from sb3_prl.envs.keydoor import KeyDoorEnv, make_keydoor_prl_env
-from sb3_prl.exploration import SubgoalExploration
+from sb3_prl.learn import HDQN
+from sb3_prl.learn.dqn import PRLDQN
+from sb3_prl.learn.exploration import SubgoalExploration
 
 HEADLINE_ZIP = Path(__file__).resolve().parents[1] / "models" / "montezuma-prl-dqn" / "model.zip"
 ROPE = np.array([1.0, -1.0, 0.0], dtype=np.float32)
@@ -168,8 +168,8 @@ def test_annealing_by_successes_keeps_a_skill_that_never_succeeds_exploring() ->
     assert by_successes.epsilon(ROPE) == pytest.approx(0.5)
 
 
-def test_an_exploration_saved_before_subgoal_statistics_loads_with_its_counts() -> None:
-    # The published headline model pickled its SubgoalExploration with the old _Stats.
+def test_the_published_models_exploration_loads_with_its_counts() -> None:
+    # The published headline model pickled its SubgoalExploration and SubgoalStatistics.
     with zipfile.ZipFile(HEADLINE_ZIP) as archive:
         entry = json.loads(archive.read("data"))["subgoal_exploration"][":serialized:"]
     exploration = pickle.loads(base64.b64decode(entry))  # a file of this repo: trusted

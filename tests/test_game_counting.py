@@ -18,9 +18,9 @@ import pytest
 from stable_baselines3 import DQN
 from stable_baselines3.common.monitor import Monitor, load_results
 
-from sb3_prl.curriculum import SubgoalCurriculum
+from sb3_prl.core.wrapper import find_prl_wrapper
 from sb3_prl.envs.keydoor import make_keydoor_prl_env
-from sb3_prl.wrapper import find_prl_wrapper
+from sb3_prl.learn.curriculum import SubgoalCurriculum
 
 SETTINGS = {  # restore_prob, restart_prob
     "restore only": (1.0, 0.0),
@@ -196,8 +196,8 @@ def test_a_game_the_wrapper_ends_writes_its_monitor_row(
 def test_won_montezuma_games_are_in_the_monitor_csv(tmp_path: Path) -> None:
     """ALE goes on after room 1's door; the headline model's won games must still be rows."""
     pytest.importorskip("ale_py")
-    from sb3_prl.evaluation import evaluate_games
-    from sb3_prl.publish import load_published
+    from sb3_prl.core.evaluation import evaluate_games
+    from sb3_prl.run.publish import load_published
 
     headline = Path(__file__).resolve().parents[1] / "models" / "montezuma-prl-dqn"
     model, env = load_published(headline, monitor_file=str(tmp_path / "games"))

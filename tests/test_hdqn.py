@@ -20,13 +20,13 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from stable_baselines3.dqn import MultiInputPolicy
 
 import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
+from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs import keydoor_atoms
-from sb3_prl.evaluation import evaluate_games
-from sb3_prl.exploration import SubgoalExploration
-from sb3_prl.hdqn import HDQN, HDQNPolicy
-from sb3_prl.hdqn.policies import subgoal_head_weights
-from sb3_prl.training import KEYDOOR_DQN
-from sb3_prl.wrapper import default_subgoal
+from sb3_prl.learn.exploration import SubgoalExploration
+from sb3_prl.learn.hdqn import HDQN, HDQNPolicy
+from sb3_prl.learn.hdqn.policies import subgoal_head_weights
+from sb3_prl.planning.subgoals import default_subgoal
+from sb3_prl.run.training import KEYDOOR_DQN
 
 ENV_ID = "sb3_prl/KeyDoor-PRL-v0"
 N_FACTS = 44  # grounded fluent facts of the size-7 key-door task
@@ -206,7 +206,7 @@ def test_learned_meta_controller_only_picks_applicable_subgoals(trained: HDQN) -
     for seed in range(5):
         obs, _ = env.reset(seed=seed)
         obs, name = trained.choose_subgoal(env, obs)
-        assert task.action_by_name[name].applicable(env.get_wrapper_attr("state"))
+        assert task.action_by_name[name].applicable(env.get_wrapper_attr("source").state)
         if trained.meta == "planner":
             assert name in env.get_wrapper_attr("candidate_subgoals")()
 
@@ -247,7 +247,7 @@ def test_meta_transitions_hold_the_state_at_the_choice_and_at_the_episode_end() 
 
     buffer = model.meta_controller.replay_buffer
     task = env.get_wrapper_attr("task")
-    encode_subgoal = env.get_wrapper_attr("encode_subgoal")
+    encode_subgoal = env.get_wrapper_attr("encoding").encode_subgoal
     assert buffer.size() == len(expected) > 100
     starts_of_next = [e[0] for e in expected[1:]]
     games_ended = 0
@@ -264,7 +264,9 @@ def test_meta_transitions_hold_the_state_at_the_choice_and_at_the_episode_end() 
         assert buffer.rewards[row, 0] == pytest.approx(total)
         assert bool(buffer.dones[row, 0]) == game_ended
         # s' is the encoding of the symbolic state the episode ended in ...
-        wrapper_encoding = env.get_wrapper_attr("encode_state")(keydoor_atoms(env, None, info))
+        wrapper_encoding = env.get_wrapper_attr("encoding").encode_state(
+            keydoor_atoms(env, None, info)
+        )
         np.testing.assert_array_equal(
             buffer.next_observations["achieved_goal"][row, 0], wrapper_encoding
         )

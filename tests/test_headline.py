@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from sb3_prl.cli import main
-from sb3_prl.evaluation import evaluate_games
-from sb3_prl.publish import load_published
+from sb3_prl.core.evaluation import evaluate_games
+from sb3_prl.run.cli import main
 from sb3_prl.run.config import TrainConfig, apply_zoo_defaults, load_config
+from sb3_prl.run.publish import load_published
 
 pytest.importorskip("ale_py")
 HEADLINE = Path(__file__).resolve().parents[1] / "models" / "montezuma-prl-dqn"

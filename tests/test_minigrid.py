@@ -31,8 +31,7 @@ from minigrid.wrappers import ImgObsWrapper
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import sb3_prl.envs  # noqa: F401  (registers the sb3_prl/ ids)
-from sb3_prl.cli import main
-from sb3_prl.domains import domain_files
+from sb3_prl.core.wrapper import PlannerGuidedWrapper
 from sb3_prl.envs.minigrid_base import (
     COMPASS_OBJECTS,
     FORWARD,
@@ -51,13 +50,14 @@ from sb3_prl.envs.minigrid_keycorridor import (
     make_keycorridor_prl_env,
 )
 from sb3_prl.envs.minigrid_unlockpickup import make_unlockpickup_prl_env
-from sb3_prl.hdqn import HDQN
+from sb3_prl.learn.hdqn import HDQN
 from sb3_prl.planning import GroundedTask, make_planner
+from sb3_prl.planning.domains import domain_files
 from sb3_prl.run import generalize as study
+from sb3_prl.run.cli import main
 from sb3_prl.run.generalize_methods import train_method
 from sb3_prl.run.generalize_records import format_table, write_results
 from sb3_prl.run.generalize_setup import ENV_MAKERS, GeneralizeConfig, parse_seed_range
-from sb3_prl.wrapper import PlannerGuidedWrapper
 
 ROOT = Path(__file__).resolve().parents[1]
 PRL_IDS = [
@@ -111,7 +111,7 @@ def subgoal_actions(env: PlannerGuidedWrapper, facing_may_change: bool = False) 
     from), for layouts where turning away from one door is the only way to another.
     """
     base: MiniGridEnv = env.unwrapped  # type: ignore[assignment]
-    start, subgoal = env.state, env.subgoal
+    start, subgoal = env.source.state, env.subgoal
     root = snapshot(base)
     queue: deque[tuple[tuple[Any, ...], list[int], list[int] | None]] = deque([(root, [], None)])
     seen = {state_key(root)}
@@ -403,17 +403,17 @@ def test_flat_env_reports_success() -> None:
 # ---------------------------------------------------------------- the layout as input
 def test_keycorridor_rebuilds_its_problem_at_every_new_layout() -> None:
     env = make_keycorridor_prl_env("MiniGrid-KeyCorridorS3R3-v0")
-    universe = len(env.facts)
+    universe = len(env.encoding.facts)
     statics = []
     for seed in range(4):
         obs, _ = env.reset(seed=seed)
         assert obs["desired_goal"].shape == obs["achieved_goal"].shape == (universe,)
-        assert set(env.task.facts) <= set(env.facts)
+        assert set(env.task.facts) <= set(env.encoding.facts)
         statics.append(env.task.static_facts)
-    assert env.groundings == 4 and len(set(statics)) == 4  # four layouts, four tasks
+    assert env.source.groundings == 4 and len(set(statics)) == 4  # four layouts, four tasks
     env.reset(seed=1)
     env.reset(seed=3)
-    assert env.groundings == 4  # the same layouts again: not grounded again
+    assert env.source.groundings == 4  # the same layouts again: not grounded again
     assert env.task.static_facts == statics[3]
 
 
@@ -440,7 +440,7 @@ def test_hdqn_only_chooses_actions_of_the_layout_it_plays(mask_subgoals: bool) -
             _, name = model.choose_subgoal(env, obs, deterministic=deterministic)
             assert name in layout
             if mask_subgoals:
-                assert layout[name].applicable(env.get_wrapper_attr("state"))
+                assert layout[name].applicable(env.get_wrapper_attr("source").state)
     model.learn(300)  # and in training, where a new layout comes with every game
 
 
@@ -458,7 +458,7 @@ def test_same_layout_text_is_grounded_once_and_a_step_reuses_the_task() -> None:
         env.step(LEFT)
         env.reset()  # a new controller episode of the same game: no problem_fn call
         assert env.task is task
-    assert env.groundings == 1 and len(calls) == 3
+    assert env.source.groundings == 1 and len(calls) == 3
 
 
 def test_a_layout_fact_outside_the_goal_encoding_is_refused(tmp_path: Any) -> None:
@@ -480,7 +480,7 @@ def test_task_cache_is_bounded() -> None:
     env = make_keycorridor_prl_env("MiniGrid-KeyCorridorS3R3-v0", task_cache_size=2)
     for seed in (0, 1, 2, 0):
         env.reset(seed=seed)
-    assert env.groundings == 4  # seed 0's task was the least recently used, and dropped
+    assert env.source.groundings == 4  # seed 0's task was the least recently used, and dropped
 
 
 # ---------------------------------------------------------------- the study

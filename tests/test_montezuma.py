@@ -19,7 +19,6 @@ import pytest
 
 pytest.importorskip("ale_py")
 
-from sb3_prl.domains import domain_files
 from sb3_prl.envs.montezuma import (
     ALIVE_STATUSES,
     FATAL_FALL,
@@ -32,6 +31,7 @@ from sb3_prl.envs.montezuma import (
     make_ram_detector,
 )
 from sb3_prl.planning import GroundedTask, PyperplanPlanner
+from sb3_prl.planning.domains import domain_files
 
 PATH = json.loads((Path(__file__).parent / "data" / "montezuma_path.json").read_text())
 KEY_STEP, DOOR_STEP = PATH["key_step"], PATH["door_step"]

@@ -107,6 +107,7 @@ def test_the_documented_command_line_keeps_its_meaning_and_its_record_keys(
         "keep_eval_models": False,
         "ppo_envs": 8,
         "rnd_coef": 1.0,
+        "learning_rate_decay": "",
     }
     assert now.keys() == settings.keys() | added.keys()  # the record's keys
     assert {k: now[k] for k in added} == added

@@ -47,7 +47,7 @@ def test_the_registered_id_builds_the_recipe_its_algo_carries(algo: str) -> None
     env = make_env(config)
     model = build_model(config, env, buffer_size=64, learning_starts=0)
     prl = find_prl_wrapper(env)
-    assert prl is not None and prl.timeout_terminates and prl.max_subgoal_steps == 200
+    assert prl is not None and prl.reward.timeout_terminates and prl.source.max_subgoal_steps == 200
     assert isinstance(model.replay_buffer, DictNStepReplayBuffer)
     assert model.replay_buffer.n_steps == 3 and model.gamma == 0.95
     if algo == "dqn":
@@ -69,7 +69,7 @@ RECIPES = {
         "PRLDQN",
         "--methods prl-eps --protocols standard --timeout-terminates --n-steps 3 --gamma 0.95 "
         "--double-q --tau 0.005 --target-update-interval 4 --exploration-final-eps 0.01 "
-        "--learning-rate lin_2e-4_1e-4_0.3 "
+        "--learning-rate 2e-4 --learning-rate-decay 1e-4,0.3 "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k --steps 1000000 "
         "--seeds 0",
     ),
@@ -106,7 +106,7 @@ def test_the_benchmarks_runs_trained_the_shipped_config(algo: str) -> None:
         exploration = made.pop("subgoal_exploration")
         assert exploration == {"anneal_on": "attempts", **shipped.pop("subgoal_exploration")}
         assert made.pop("double_q") is shipped.pop("double_q", False)
-        # PRLDQN makes the config's decay the schedule the benchmark gives as lin_X_Y_F
+        # PRLDQN makes the config's decay the schedule of the benchmark's --learning-rate-decay
         decay = shipped.pop("learning_rate_decay")
         rate = PRLDQN(
             "MlpPolicy",
@@ -130,15 +130,18 @@ def test_the_benchmarks_runs_trained_the_shipped_config(algo: str) -> None:
         env.reset(seed=0)
     prl, zoo = find_prl_wrapper(ours), find_prl_wrapper(theirs)
     assert prl is not None and zoo is not None
-    for name in ("max_subgoal_steps", "timeout_terminates", "step_penalty", "reward_mode"):
-        assert getattr(prl, name) == getattr(zoo, name), name
+    settings = [(p.source.max_subgoal_steps, p.reward, p.reward_mode) for p in (prl, zoo)]
+    assert settings[0] == settings[1]  # the subgoal limit, the whole reward, its mode
     ale, zoo_ale = ours.unwrapped.ale, theirs.unwrapped.ale  # type: ignore[attr-defined]
     assert ale.getFloat("repeat_action_probability") == zoo_ale.getFloat(
         "repeat_action_probability"
     )
     frames = zoo_ale.getInt("max_num_frames_per_episode")
     assert ale.getInt("max_num_frames_per_episode") == frames
-    assert prl.max_game_steps == frames // 4 and zoo.max_game_steps in (None, frames // 4)
+    assert prl.games.max_game_steps == frames // 4 and zoo.games.max_game_steps in (
+        None,
+        frames // 4,
+    )
     assert ours.observation_space == theirs.observation_space
     ours.close()
     theirs.close()

@@ -13,11 +13,11 @@ import pytest
 import yaml
 from tampering import MARKER, RunsCode, tamper
 
-from sb3_prl.cli import main
-from sb3_prl.evaluation import evaluate_games
-from sb3_prl.publish import build_model_repo, load_published
-from sb3_prl.safe_load import UntrustedModelError
-from sb3_prl.training import ModelLoadError, TrainConfig, load_model, train
+from sb3_prl.core.evaluation import evaluate_games
+from sb3_prl.run.cli import main
+from sb3_prl.run.publish import build_model_repo, load_published
+from sb3_prl.run.safe_load import UntrustedModelError
+from sb3_prl.run.training import ModelLoadError, TrainConfig, load_model, train
 
 
 @pytest.fixture(scope="module")
@@ -194,7 +194,7 @@ def test_a_config_may_import_only_from_sb3_prl_or_modules_the_user_names(
 def test_publish_closes_every_env_it_makes(
     run_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from sb3_prl.sources import ModelSource
+    from sb3_prl.run.sources import ModelSource
 
     made: list[object] = []
     closed: list[object] = []

@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 from stable_baselines3 import DQN
 
-from sb3_prl.cli import main
-from sb3_prl.run_folder import lock_path
-from sb3_prl.training import checkpoints
+from sb3_prl.run.cli import main
+from sb3_prl.run.run_folder import lock_path
+from sb3_prl.run.training import checkpoints
 
 
 @pytest.mark.slow  # about 15-35 s: CI runs it with -m slow
@@ -25,7 +25,7 @@ def test_sigkill_then_resume_carries_on_steps_and_replay_buffer(
     command = [
         sys.executable,
         "-m",
-        "sb3_prl.cli",
+        "sb3_prl.run.cli",
         "train",
         "--steps",
         "1500",

@@ -23,9 +23,9 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.monitor import load_results
 
-from sb3_prl.cli import main
 from sb3_prl.common.errors import CheckpointWriteError, ConfigError
-from sb3_prl.run_folder import (
+from sb3_prl.run.cli import main
+from sb3_prl.run.run_folder import (
     RunLockedError,
     cut_monitor_logs,
     lock_path,
@@ -33,7 +33,7 @@ from sb3_prl.run_folder import (
     monitor_logs,
     run_lock,
 )
-from sb3_prl.training import TrainConfig, checkpoints, load_config, train
+from sb3_prl.run.training import TrainConfig, checkpoints, load_config, train
 
 ENV_ID = "sb3_prl/KeyDoor-PRL-v0"
 SMALL = {"learning_starts": 50, "buffer_size": 1_000}  # 1,000 transitions: a small pickle

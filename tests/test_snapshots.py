@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from gymnasium.wrappers import FrameStackObservation
 
+from sb3_prl.core.snapshots import restore_env_state, save_env_state, supports_snapshots
 from sb3_prl.envs.keydoor import DOWN, LEFT, PICKUP, RIGHT, UP, KeyDoorEnv, make_keydoor_prl_env
-from sb3_prl.snapshots import restore_env_state, save_env_state, supports_snapshots
 
 PATH = json.loads((Path(__file__).parent / "data" / "montezuma_path.json").read_text())
 
@@ -123,14 +123,14 @@ def test_a_montezuma_restore_keeps_the_sticky_place(montezuma) -> None:  # type:
             env.reset()
     else:
         pytest.fail("the path never leaves the places")
-    held = {f for f in env.state if f.startswith("(at ")}
+    held = {f for f in env.source.state if f.startswith("(at ")}
     assert held
     snapshot = env.get_state()
     for action in actions[:5]:
         env.step(action)
     env.restore(snapshot)
     env.step(0)  # the detector now runs on the rewound frame counter
-    assert {f for f in env.state if f.startswith("(at ")} == held
+    assert {f for f in env.source.state if f.startswith("(at ")} == held
 
 
 def _on_a_place(env, after_noop: bool = False) -> bool:  # type: ignore[no-untyped-def]

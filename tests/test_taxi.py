@@ -13,7 +13,6 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import sb3_prl.envs  # noqa: F401  (registers the sb3_prl/ ids)
-from sb3_prl.domains import domain_files
 from sb3_prl.envs.taxi import (
     DROPOFF,
     EAST,
@@ -28,6 +27,7 @@ from sb3_prl.envs.taxi import (
     taxi_problem_text,
 )
 from sb3_prl.planning import GroundedTask, make_planner
+from sb3_prl.planning.domains import domain_files
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -91,11 +91,11 @@ def test_destination_is_the_layout_grounded_once_each() -> None:
         obs, info = env.reset(seed=seed)
         destinations.add(int(env.unwrapped.decode(env.unwrapped.s)[3]))
         assert obs["desired_goal"].shape == (30,)
-    assert env.groundings == len(destinations) > 1
-    before = env.groundings
+    assert env.source.groundings == len(destinations) > 1
+    before = env.source.groundings
     for seed in range(12):  # the same destinations again: no grounding at all
         env.reset(seed=seed)
-    assert env.groundings == before
+    assert env.source.groundings == before
     obs, _ = env.reset(seed=3)
     destination = env.unwrapped.locs[env.unwrapped.decode(env.unwrapped.s)[3]]
     assert env.task.goal == {"(passenger-at c{}-{})".format(*destination)}

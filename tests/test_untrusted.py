@@ -19,11 +19,11 @@ import yaml
 from numpy.testing._private.utils import runstring
 from tampering import MARKER, Raw, edit_data, tamper
 
-from sb3_prl.cli import main
 from sb3_prl.common.errors import ConfigError
 from sb3_prl.planning.domains import domains_root
-from sb3_prl.publish import build_model_repo, load_published
-from sb3_prl.training import TrainConfig, plot_learning_curve, train
+from sb3_prl.run.cli import main
+from sb3_prl.run.publish import build_model_repo, load_published
+from sb3_prl.run.training import TrainConfig, plot_learning_curve, train
 
 
 def _train_taxi(runs_dir: Path, **hyperparams: object) -> Path:
@@ -430,7 +430,7 @@ def test_a_prldqn_zip_with_an_n_step_buffer_loads_safely_and_names_its_algo(
 ) -> None:
     from sb3_prl.learn.buffers import DictNStepReplayBuffer
     from sb3_prl.learn.dqn import PRLDQN
-    from sb3_prl.training import make_env
+    from sb3_prl.run.training import make_env
 
     env = make_env(TrainConfig())
     model = PRLDQN(
@@ -479,7 +479,7 @@ def test_hdqns_subgoals_come_from_the_env_not_the_zip(
     bare = ["evaluate", str(tmp_path / "hdqn.zip"), "--env", "sb3_prl/KeyDoor-PRL-v0"]
     assert main([*bare, "--games", "1", "--algo", "hdqn"]) == 0, capsys.readouterr().err
     from sb3_prl.run.models import load_model
-    from sb3_prl.training import make_env
+    from sb3_prl.run.training import make_env
 
     env = make_env(TrainConfig(env_id="sb3_prl/KeyDoor-PRL-v0", algo="hdqn"))
     loaded = load_model(tmp_path / "hdqn.zip", "hdqn", env=env, config=TrainConfig(algo="hdqn"))

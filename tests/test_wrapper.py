@@ -14,6 +14,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from stable_baselines3.common.monitor import Monitor
 
 from sb3_prl import PlannerGuidedWrapper, Subgoal, domain_files
+from sb3_prl.core.wrapper import find_prl_wrapper
 from sb3_prl.envs.keydoor import DOWN, LEFT, OPEN, PICKUP, RIGHT, UP, KeyDoorEnv, keydoor_atoms
 from sb3_prl.planning import (
     PlannerNotFoundError,
@@ -22,7 +23,6 @@ from sb3_prl.planning import (
     UnsolvableError,
     find_fast_downward,
 )
-from sb3_prl.wrapper import find_prl_wrapper
 
 DOMAIN, PROBLEM = domain_files("keydoor")
 
@@ -58,13 +58,13 @@ def test_observation_is_a_goal_dict_with_one_slot_per_fact() -> None:
     env = make()
     obs, info = env.reset(seed=0)
     assert set(obs) == {"observation", "achieved_goal", "desired_goal"}
-    assert obs["achieved_goal"].shape == (len(env.facts),)
-    holding = {env.facts[i] for i in np.flatnonzero(obs["achieved_goal"])}
+    assert obs["achieved_goal"].shape == (len(env.encoding.facts),)
+    holding = {env.encoding.facts[i] for i in np.flatnonzero(obs["achieved_goal"])}
     assert holding == set(keydoor_atoms(env.env, obs["observation"], info))
-    first = env.tracker.next_action
+    first = env.source.tracker.next_action
     assert first is not None and info["subgoal"] == first.name
-    must = {env.facts[i] for i in np.flatnonzero(obs["desired_goal"] > 0)}
-    must_not = {env.facts[i] for i in np.flatnonzero(obs["desired_goal"] < 0)}
+    must = {env.encoding.facts[i] for i in np.flatnonzero(obs["desired_goal"] > 0)}
+    must_not = {env.encoding.facts[i] for i in np.flatnonzero(obs["desired_goal"] < 0)}
     assert must == set(first.add_effects) and must_not == set(first.del_effects)
     assert info["plan"][0] == first.name and info["plan_status"] == "searched"
 
@@ -79,7 +79,7 @@ def test_reaching_a_subgoal_ends_the_controller_episode_but_not_the_game() -> No
     obs, info = env.reset()
     assert agent(env) == where  # the game goes on from where it was
     assert info["plan_status"] == "advanced"  # the plan predicted this: no search
-    assert env.tracker.searches == 1
+    assert env.source.tracker.searches == 1
 
 
 def test_a_scripted_controller_wins_the_game_and_monitor_counts_one_game() -> None:
@@ -97,7 +97,7 @@ def test_a_scripted_controller_wins_the_game_and_monitor_counts_one_game() -> No
     assert info["is_success"] and terminated
     assert info["game_episode"]["l"] == steps and info["game_episode"]["r"] == 1.0
     assert info["episode"]["l"] == steps  # Monitor on the base env saw the whole game
-    assert info["game_episode"]["replans"] == 0 and env.tracker.searches == 1
+    assert info["game_episode"]["replans"] == 0 and env.source.tracker.searches == 1
     assert subgoals == info["game_episode"]["plan_length"]
 
 
@@ -111,9 +111,12 @@ def test_a_deviation_fails_the_subgoal_terminates_and_replans() -> None:
     assert info["deviation"] and info["subgoal_outcome"] == "deviated"
     _, info = env.reset()
     # a state the plan never predicted and never met: a fresh search, from where it is now
-    assert info["plan_status"] == "searched" and env.tracker.searches == 2
-    assert env.tracker.plan is not None and env.tracker.plan.initial_state == env.state
-    assert env.subgoal.action is not None and env.subgoal.reached(env.state) is False
+    assert info["plan_status"] == "searched" and env.source.tracker.searches == 2
+    assert (
+        env.source.tracker.plan is not None
+        and env.source.tracker.plan.initial_state == env.source.state
+    )
+    assert env.subgoal.action is not None and env.subgoal.reached(env.source.state) is False
 
 
 def _moves(env: PlannerGuidedWrapper, action: int) -> bool:
@@ -169,8 +172,8 @@ def test_compute_reward_and_friends_work_on_batches_as_her_calls_them() -> None:
     desired = np.stack([obs["desired_goal"]] * 3)
     achieved = np.stack([obs["achieved_goal"]] * 3)
     target = next(iter(env.subgoal.positive))
-    achieved[1, env.facts.index(target)] = 1.0
-    achieved[1, [env.facts.index(f) for f in env.subgoal.negative]] = 0.0
+    achieved[1, env.encoding.facts.index(target)] = 1.0
+    achieved[1, [env.encoding.facts.index(f) for f in env.subgoal.negative]] = 0.0
     infos = np.array([{"deviation": True}, {}, {"subgoal_timeout": True}])
     assert env.compute_reward(achieved, desired, infos).tolist() == [-1.0, 1.0, 0.0]
     assert env.compute_terminated(achieved, desired, infos).tolist() == [True, True, False]
@@ -272,7 +275,7 @@ def test_no_plan_warns_once_and_aims_at_the_final_goal(tmp_path: Path) -> None:
         env.reset()
     assert len(record) == 1
     assert info["plan_status"] == "unsolvable" and info["plan"] == []
-    assert obs["desired_goal"][env.facts.index("(door-open)")] == 1.0
+    assert obs["desired_goal"][env.encoding.facts.index("(door-open)")] == 1.0
     strict = PlannerGuidedWrapper(
         KeyDoorEnv(), DOMAIN, PROBLEM, no_key_anywhere, on_unsolvable="raise"
     )
@@ -294,7 +297,7 @@ def test_set_subgoal_lets_a_meta_controller_choose() -> None:
     env.reset(seed=0)
     x, y = agent(env)
     obs = env.set_subgoal(f"(move c{x}-{y} c{x}-{y - 1})")
-    assert obs["desired_goal"][env.facts.index(f"(at c{x}-{y - 1})")] == 1.0
+    assert obs["desired_goal"][env.encoding.facts.index(f"(at c{x}-{y - 1})")] == 1.0
     with pytest.raises(ValueError, match="no ground action"):
         env.set_subgoal("(fly c1-1 c9-9)")
     env.step(UP)
@@ -325,7 +328,7 @@ def test_bad_options_are_named() -> None:
 
 def test_registered_prl_id_wraps_monitor_inside() -> None:
     env = gym.make("sb3_prl/KeyDoor-PRL-v0")
-    planner = env.get_wrapper_attr("tracker").planner
+    planner = env.get_wrapper_attr("source").tracker.planner
     assert isinstance(planner, PyperplanPlanner) and planner.name == "pyperplan"
     assert (planner.search, planner.heuristic) == ("bfs", None)  # the default planner
     prl = find_prl_wrapper(env)

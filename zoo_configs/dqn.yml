@@ -25,13 +25,13 @@ sb3_prl/KeyDoor-PRL-v0: &keydoor
 sb3_prl/KeyDoor-v0:
   <<: *keydoor
   env_wrapper:
-    - sb3_prl.wrapper.PlannerGuidedWrapper:
+    - sb3_prl.core.wrapper.PlannerGuidedWrapper:
         domain: keydoor          # a bundled domain's name, or a path
         problem: keydoor
         atoms: sb3_prl.envs.keydoor:keydoor_atoms
         planner: pyperplan
-    - sb3_prl.zoo.GameStatistics
-  callback: sb3_prl.zoo.GameMetricsCallback
+    - sb3_prl.core.games.GameStatistics
+  callback: sb3_prl.run.game_metrics.GameMetricsCallback
 
 # Room 1 on the 128 RAM bytes (scaled to [0, 1]) with the RAM detector. HER is not
 # used: plain "future" relabelling paid the agent for facts that already held.
@@ -69,11 +69,11 @@ sb3_prl/MontezumaRevenge-RAM-v0:
   replay_buffer_class: null
   replay_buffer_kwargs: "dict()"
   env_wrapper:
-    - sb3_prl.wrapper.PlannerGuidedWrapper:
+    - sb3_prl.core.wrapper.PlannerGuidedWrapper:
         domain: montezuma
         problem: montezuma
         atoms: sb3_prl.envs.montezuma:MontezumaAtoms
         max_subgoal_steps: 200
         timeout_terminates: true
-    - sb3_prl.zoo.GameStatistics
-  callback: sb3_prl.zoo.GameMetricsCallback
+    - sb3_prl.core.games.GameStatistics
+  callback: sb3_prl.run.game_metrics.GameMetricsCallback

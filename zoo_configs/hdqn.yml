@@ -3,7 +3,7 @@
 # (registers HDQN in rl_zoo3.ALGOS, then runs rl-zoo's own train).
 
 sb3_prl/KeyDoor-PRL-v0: &keydoor
-  policy: sb3_prl.HDQNPolicy
+  policy: sb3_prl.learn.HDQNPolicy
   meta: learned                  # or "planner": the sorl-style reconstruction
   n_timesteps: !!float 1e4
   learning_rate: !!float 1e-3
@@ -19,18 +19,18 @@ sb3_prl/KeyDoor-PRL-v0: &keydoor
 sb3_prl/KeyDoor-v0:
   <<: *keydoor
   env_wrapper:
-    - sb3_prl.wrapper.PlannerGuidedWrapper:
+    - sb3_prl.core.wrapper.PlannerGuidedWrapper:
         domain: keydoor
         problem: keydoor
         atoms: sb3_prl.envs.keydoor:keydoor_atoms
-    - sb3_prl.zoo.GameStatistics
-  callback: sb3_prl.zoo.GameMetricsCallback
+    - sb3_prl.core.games.GameStatistics
+  callback: sb3_prl.run.game_metrics.GameMetricsCallback
 
 sb3_prl/MontezumaRevenge-PRL-v0: &montezuma
   env_kwargs:
     scale_ram: true
     max_subgoal_steps: 200
-  policy: sb3_prl.HDQNPolicy
+  policy: sb3_prl.learn.HDQNPolicy
   meta: learned
   n_timesteps: !!float 1e6
   learning_rate: !!float 1e-4
@@ -48,10 +48,10 @@ sb3_prl/MontezumaRevenge-RAM-v0:
   <<: *montezuma
   env_kwargs: {}
   env_wrapper:
-    - sb3_prl.wrapper.PlannerGuidedWrapper:
+    - sb3_prl.core.wrapper.PlannerGuidedWrapper:
         domain: montezuma
         problem: montezuma
         atoms: sb3_prl.envs.montezuma:MontezumaAtoms
         max_subgoal_steps: 200
-    - sb3_prl.zoo.GameStatistics
-  callback: sb3_prl.zoo.GameMetricsCallback
+    - sb3_prl.core.games.GameStatistics
+  callback: sb3_prl.run.game_metrics.GameMetricsCallback

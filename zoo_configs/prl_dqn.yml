@@ -1,4 +1,4 @@
-# Hyperparameters for sb3_prl.PRLDQN (`--algo prl_dqn`: DQN with ε per subgoal) where they
+# Hyperparameters for sb3_prl.learn.PRLDQN (`--algo prl_dqn`: DQN with ε per subgoal) where they
 # differ from dqn.yml's; an env with no entry here uses its dqn.yml entry.
 #   sb3-prl train --algo prl_dqn --env sb3_prl/MontezumaRevenge-PRL-v0
 #   sb3-prl zoo train --algo prl_dqn --env sb3_prl/MontezumaRevenge-PRL-v0 -conf zoo_configs/prl_dqn.yml

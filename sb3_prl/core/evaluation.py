@@ -20,7 +20,6 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import gymnasium as gym
 import numpy as np
-from tqdm.auto import tqdm
 
 from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import Predictor, SubgoalChooser, SubgoalOutcome, attempt_outcome
@@ -28,7 +27,8 @@ from sb3_prl.common.statistics import SubgoalStatistics
 from sb3_prl.core.wrapper import find_prl_wrapper
 
 if TYPE_CHECKING:
-    from sb3_prl.core.wrapper import PlannerGuidedWrapper, PRLState
+    from sb3_prl.core.snapshots import PRLState
+    from sb3_prl.core.wrapper import PlannerGuidedWrapper
 
 
 def subgoal_group(name: str, group: str = "action") -> str:
@@ -147,6 +147,8 @@ def evaluate_games(
     lengths: list[int] = []
     successes: list[bool] = []
     statistics: SubgoalStatistics[str] = SubgoalStatistics()
+    from tqdm.auto import tqdm  # here: tqdm.auto probes for notebooks, a tenth of a second
+
     for game in tqdm(range(n_games), desc="evaluate", unit="game", disable=not progress):
         obs, _ = _begin_game(env, None if seed is None else seed + game, prl, start)
         if meta is not None:

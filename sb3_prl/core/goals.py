@@ -1,8 +1,8 @@
 """The goal encoding: how the subgoal to reach, and the state reached, are seen as vectors.
 
-- :class:`Subgoal` (U(a): facts that must hold and facts that must not) and
-  :func:`default_subgoal` live in :mod:`sb3_prl.planning.subgoals`, gym-free; they are
-  importable from here as they always were.
+- :class:`~sb3_prl.planning.subgoals.Subgoal` (U(a): facts that must hold and facts that
+  must not) and :func:`~sb3_prl.planning.subgoals.default_subgoal` live in
+  :mod:`sb3_prl.planning.subgoals`, gym-free.
 - :class:`GoalEncoding` has one slot per grounded fluent fact, in a fixed order, so
   ``achieved_goal`` and ``desired_goal`` live in one space and SB3's HerReplayBuffer can
   relabel with achieved goals. ``achieved_goal[i]`` is 1 when fact ``i`` holds;
@@ -30,18 +30,7 @@ import numpy as np
 
 from sb3_prl.common import contract as keys
 from sb3_prl.planning import State
-from sb3_prl.planning.subgoals import Subgoal, SubgoalFn, as_subgoal, default_subgoal
-
-__all__ = [
-    "GoalEncoding",
-    "Subgoal",
-    "SubgoalFn",
-    "as_subgoal",
-    "default_subgoal",
-    "goal_dict",
-    "goal_reached",
-    "info_flag",
-]
+from sb3_prl.planning.subgoals import Subgoal
 
 
 class GoalEncoding:

@@ -73,11 +73,6 @@ class SubgoalReward:
         """The reward for reaching a subgoal, as ``mode`` counts it."""
         return 0.0 if self.mode == "extrinsic" else self.intrinsic_reward
 
-    @intrinsic_weight.setter
-    def intrinsic_weight(self, value: float) -> None:
-        # A sweep sets the old wrapper attribute; in "extrinsic" mode it pays nothing.
-        self.intrinsic_reward = float(value)
-
     @property
     def extrinsic_weight(self) -> float:
         """The factor on the env's reward, as ``mode`` counts it."""

@@ -5,10 +5,14 @@ intrinsic reward), when the symbolic state changes into anything else (terminate
 reward: bootstrapping through a deviation makes a wrong move look almost as good as a
 right one), or after ``max_subgoal_steps`` (truncated). The game goes on: the next
 ``reset()`` continues it with a fresh plan, as SB3's ``EpisodicLifeEnv`` does after a
-lost life. Every other job is a piece the wrapper calls, whose old names it forwards
-(:mod:`~sb3_prl.core.forwarded`): :class:`~sb3_prl.planning.subgoals.SubgoalSource`,
-:class:`~sb3_prl.core.goals.GoalEncoding`, :class:`~sb3_prl.core.reward.SubgoalReward`,
-:class:`~sb3_prl.core.games.GameBook` and :mod:`~sb3_prl.core.snapshots`.
+lost life. Every other job is a piece the wrapper calls, and reads or sets there:
+:attr:`~PlannerGuidedWrapper.source` (a :class:`~sb3_prl.planning.subgoals.SubgoalSource`:
+the task, the plan tracker, the attempt), :attr:`~PlannerGuidedWrapper.encoding` (a
+:class:`~sb3_prl.core.goals.GoalEncoding`), :attr:`~PlannerGuidedWrapper.reward` (a
+:class:`~sb3_prl.core.reward.SubgoalReward`), :attr:`~PlannerGuidedWrapper.games` (a
+:class:`~sb3_prl.core.games.GameBook`) and :mod:`~sb3_prl.core.snapshots`. The wrapper
+itself has only the members of the contract (:class:`~sb3_prl.common.contract.SubgoalEnv`)
+and GoalEnv's ``compute_*`` functions, which HER calls.
 """
 
 from __future__ import annotations
@@ -25,35 +29,19 @@ from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import GameEpisode
 from sb3_prl.common.finite import check_step
 from sb3_prl.common.imports import resolve_callable
-from sb3_prl.core.forwarded import ForwardedNames
 from sb3_prl.core.games import GameBook, close_monitor_episode
-from sb3_prl.core.goals import GoalEncoding, Subgoal, SubgoalFn, default_subgoal, goal_dict
+from sb3_prl.core.goals import GoalEncoding, goal_dict
 from sb3_prl.core.reward import RewardMode, SubgoalReward
 from sb3_prl.core.snapshots import PRLState, restore_game, save_game
-from sb3_prl.planning import GroundAction, Planner, State, make_planner
+from sb3_prl.planning import GroundAction, GroundedTask, Planner, State, make_planner
 from sb3_prl.planning.domains import resolve_pddl
-from sb3_prl.planning.subgoals import SubgoalSource
-
-# Moved to their own modules; still importable from here.
-__all__ = [
-    "AtomsFn",
-    "PRLState",
-    "PlannerGuidedWrapper",
-    "ProblemFn",
-    "RewardMode",
-    "Subgoal",
-    "SubgoalFn",
-    "default_subgoal",
-    "find_prl_wrapper",
-    "resolve_callable",
-    "resolve_pddl",
-]
+from sb3_prl.planning.subgoals import Subgoal, SubgoalFn, SubgoalSource
 
 AtomsFn = Callable[[gym.Env, Any, dict[str, Any]], Iterable[str]]
 ProblemFn = Callable[[gym.Env], "str | Path"]
 
 
-class PlannerGuidedWrapper(ForwardedNames, gym.Wrapper, gym.utils.RecordConstructorArgs):
+class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Wraps an env so that an agent learns to reach a planner's subgoals one by one.
 
     Implements PRL (Yang, Das, Wayllace, Taylor, "Using Symbolic Planning with Deep RL
@@ -89,6 +77,11 @@ class PlannerGuidedWrapper(ForwardedNames, gym.Wrapper, gym.utils.RecordConstruc
     :param check_finite: raise :class:`~sb3_prl.common.finite.NonFiniteError` on the first
         NaN or infinity in the base env's observation or reward.
     """
+
+    source: SubgoalSource
+    encoding: GoalEncoding
+    reward: SubgoalReward
+    games: GameBook
 
     def __init__(
         self,
@@ -146,6 +139,70 @@ class PlannerGuidedWrapper(ForwardedNames, gym.Wrapper, gym.utils.RecordConstruc
         self._obs: Any = None
         self._info: dict[str, Any] = {}
 
+    # ------------------------------------------------------------------ the contract
+    @property
+    def task(self) -> GroundedTask:
+        """The task planned on now (a layout's, under a ``problem_fn``)."""
+        return self.source.task
+
+    @property
+    def subgoal(self) -> Subgoal:
+        """The subgoal of the attempt in progress (its ``name`` is ``info["subgoal"]``)."""
+        return self.source.subgoal
+
+    @property
+    def reward_mode(self) -> RewardMode:
+        """Which rewards count: ``"intrinsic"``, ``"extrinsic"`` or ``"both"``."""
+        return self.reward.mode
+
+    def candidate_subgoals(self) -> list[str]:
+        """The applicable actions that start some optimal plan (see
+        :meth:`~sb3_prl.planning.subgoals.SubgoalSource.candidate_subgoals`)."""
+        return self.source.candidate_subgoals()
+
+    def task_subgoals(self, applicable: bool = True) -> list[str]:
+        """The task's ground actions, those applicable now by default (see
+        :meth:`~sb3_prl.planning.subgoals.SubgoalSource.task_subgoals`)."""
+        return self.source.task_subgoals(applicable)
+
+    def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> np.ndarray:
+        """GoalEnv's reward, as HER calls it on batches: :meth:`SubgoalReward.compute_reward
+        <sb3_prl.core.reward.SubgoalReward.compute_reward>`."""
+        return self.reward.compute_reward(achieved_goal, desired_goal, info)
+
+    def compute_terminated(self, achieved_goal: Any, desired_goal: Any, info: Any) -> np.ndarray:
+        """GoalEnv's termination: :meth:`SubgoalReward.compute_terminated
+        <sb3_prl.core.reward.SubgoalReward.compute_terminated>`."""
+        return self.reward.compute_terminated(achieved_goal, desired_goal, info)
+
+    def compute_truncated(self, achieved_goal: Any, desired_goal: Any, info: Any) -> np.ndarray:
+        """GoalEnv's truncation: :meth:`SubgoalReward.compute_truncated
+        <sb3_prl.core.reward.SubgoalReward.compute_truncated>`."""
+        return self.reward.compute_truncated(achieved_goal, desired_goal, info)
+
+    def configure(
+        self,
+        *,
+        max_subgoal_steps: int | None = None,
+        intrinsic_reward: float | None = None,
+        step_penalty: float | None = None,
+        deviation_penalty: float | None = None,
+    ) -> None:
+        """Change settings of a running env (a sweep's trial does), each in the piece that
+        reads it, so that no copy can disagree with the value in use. None leaves one as is.
+
+        Through a VecEnv: ``venv.env_method("configure", step_penalty=0.01)``.
+        """
+        if max_subgoal_steps is not None:
+            self.source.max_subgoal_steps = int(max_subgoal_steps)
+        if intrinsic_reward is not None:
+            self.reward.intrinsic_reward = float(intrinsic_reward)
+        if step_penalty is not None:
+            self.reward.step_penalty = float(step_penalty)
+        if deviation_penalty is not None:
+            self.reward.deviation_penalty = float(deviation_penalty)
+
+    # ------------------------------------------------------------------ the symbolic state
     def symbolic_state(self, obs: Any, info: dict[str, Any]) -> State:
         """W(s): the fluent facts that hold, from the user's ``atoms()``."""
         return self.source.task.state(self.atoms_fn(self.env, obs, info))

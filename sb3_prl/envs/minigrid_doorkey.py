@@ -29,7 +29,7 @@ network trained on 5x5 and 6x6 layouts runs unchanged on 8x8 and 16x16 ones.
 >>> obs, info = env.reset(seed=0)
 >>> info["plan"][:2]
 ['(go-to-key key door key-room)', '(pick-up-key key)']
->>> len(env.facts), obs["observation"].shape
+>>> len(env.encoding.facts), obs["observation"].shape
 (9, (210,))
 """
 

@@ -25,7 +25,7 @@ locked door is still locked.
 
 >>> env = make_keycorridor_prl_env("MiniGrid-KeyCorridorS3R3-v0")
 >>> obs, info = env.reset(seed=0)
->>> len(env.facts), info["plan"][-1]
+>>> len(env.encoding.facts), info["plan"][-1]
 (70, '(pick-up-ball right2)')
 """
 
@@ -39,7 +39,6 @@ from minigrid.core.world_object import Door, WorldObj
 from minigrid.envs import KeyCorridorEnv
 from minigrid.minigrid_env import MiniGridEnv
 
-from sb3_prl.core.wrapper import Subgoal, default_subgoal
 from sb3_prl.envs.minigrid_base import (
     LayoutCache,
     carried_type,
@@ -49,6 +48,7 @@ from sb3_prl.envs.minigrid_base import (
     on_grid,
 )
 from sb3_prl.planning import GroundAction, State
+from sb3_prl.planning.subgoals import Subgoal, default_subgoal
 
 MAX_ROWS = 3  # MiniGrid's KeyCorridor ids have 1 to 3 rows; the universe covers 3
 

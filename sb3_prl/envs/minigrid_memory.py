@@ -117,11 +117,11 @@ class SeenMap(gym.Wrapper):
 class SeenMapFeatures(gym.ObservationWrapper):
     """Append an egocentric crop of a :class:`SeenMap` and a memory compass to a vector.
 
-    Output: the inner features, then ``map_size ** 2 * 9`` one-hot map values (rows from
-    ahead to behind, columns left to right, the agent in the centre cell, channels
-    :data:`MAP_CHANNELS`; cells off the grid read as seen walls), then 7 values per
-    :data:`COMPASS_OBJECTS` type for the nearest one on the map (Manhattan distance):
-    ``[on map, left, straight, right, ahead, level, behind]``.
+    Output (``uint8``, all values 0 or 1): the inner features, then ``map_size ** 2 * 9``
+    one-hot map values (rows from ahead to behind, columns left to right, the agent in the
+    centre cell, channels :data:`MAP_CHANNELS`; cells off the grid read as seen walls),
+    then 7 values per :data:`COMPASS_OBJECTS` type for the nearest one on the map
+    (Manhattan distance): ``[on map, left, straight, right, ahead, level, behind]``.
 
     :param env: an env with a flat feature vector, above ``seen_map`` in the chain.
     :param seen_map: the recorder below, whose map this reads at every step.
@@ -135,7 +135,8 @@ class SeenMapFeatures(gym.ObservationWrapper):
         self.seen_map, self.map_size = seen_map, map_size
         inner = int(np.prod(env.observation_space.shape))  # type: ignore[arg-type]
         size = inner + map_size**2 * len(MAP_CHANNELS) + 7 * len(COMPASS_OBJECTS)
-        self.observation_space = spaces.Box(0.0, 1.0, shape=(size,), dtype=np.float32)
+        # 0/1 values: bytes, so a replay buffer of 100k map observations stays small.
+        self.observation_space = spaces.Box(0, 1, shape=(size,), dtype=np.uint8)
         half = map_size // 2
         self._ahead, self._side = np.mgrid[half : -half - 1 : -1, -half : half + 1]
         self._compass_ids = [OBJECT_TO_IDX[name] for name in COMPASS_OBJECTS]
@@ -172,8 +173,8 @@ class SeenMapFeatures(gym.ObservationWrapper):
             ox, oy = int(xs[nearest]) - int(ax), int(ys[nearest]) - int(ay)
             ahead, side = dx * ox + dy * oy, rx * ox + ry * oy
             compass[row] = (1, side < 0, side == 0, side > 0, ahead > 0, ahead == 0, ahead < 0)
-        flat = np.asarray(observation, dtype=np.float32).ravel()
-        return np.concatenate([flat, crop.ravel(), compass.ravel()])
+        flat = np.asarray(observation).ravel()
+        return np.concatenate([flat, crop.ravel(), compass.ravel()]).astype(np.uint8)
 
 
 def with_memory(

@@ -21,7 +21,7 @@ Taxi-v3's.
 
 >>> env = make_taxi_prl_env()
 >>> obs, info = env.reset(seed=0)
->>> len(env.facts), obs["observation"].shape, info["plan"][-1]
+>>> len(env.encoding.facts), obs["observation"].shape, info["plan"][-1]
 (30, (19,), '(drop-off c4-0)')
 """
 

@@ -39,7 +39,8 @@ import numpy as np
 from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
 from sb3_prl.common.statistics import SubgoalStatistics
-from sb3_prl.core.wrapper import PlannerGuidedWrapper, PRLState, find_prl_wrapper
+from sb3_prl.core.snapshots import PRLState
+from sb3_prl.core.wrapper import PlannerGuidedWrapper, find_prl_wrapper
 
 Start = Literal["reset", "continue", "restart", "restore"]
 """How an attempt starts (``info["curriculum_start"]``)."""

@@ -27,14 +27,10 @@ the goal is what the controller's network sees, so subgoals that share one share
 from __future__ import annotations
 
 from collections.abc import Collection
-from typing import Any
 
 import numpy as np
 
-from sb3_prl.common.statistics import SubgoalRecord, SubgoalStatistics
-
-_Stats = SubgoalRecord
-"""The name older saves pickled a subgoal's counts under (read by ``__setstate__``)."""
+from sb3_prl.common.statistics import SubgoalStatistics
 
 
 def success_rate_epsilon(
@@ -139,10 +135,3 @@ class SubgoalExploration:
             for key, row in self.statistics.summary().items()
         }
         return dict(sorted(out.items()))
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        """Unpickle, also a save from before :class:`SubgoalStatistics` (``_stats``)."""
-        if "_stats" in state:
-            window = state.pop("window")
-            state["statistics"] = SubgoalStatistics(window, records=state.pop("_stats"))
-        self.__dict__.update(state)

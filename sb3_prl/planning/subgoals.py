@@ -148,15 +148,13 @@ class SubgoalSource:
             raise ValueError(f"on_unsolvable must be 'warn' or 'raise', got {on_unsolvable!r}")
         if max_subgoal_steps < 1:
             raise ValueError(f"max_subgoal_steps must be >= 1, got {max_subgoal_steps}")
-        self.domain_file, self.problem_file = domain_file, problem_file
+        # The planner and the cache sizes live where they are read: in each task's tracker
+        # and in the layout cache.
         self.task = GroundedTask(domain_file, problem_file)
         self.facts: tuple[str, ...] = self.task.facts
-        self.planner = planner
-        self.cache_size = cache_size
-        self.task_cache_size = max(1, int(task_cache_size))
         self.tracker = PlanTracker(self.task, planner, cache_size=cache_size)
         self.layouts = LayoutTasks(
-            domain_file, self.facts, problem_file, planner, cache_size, self.task_cache_size
+            domain_file, self.facts, problem_file, planner, cache_size, task_cache_size
         )
         self.subgoal_fn: SubgoalFn = subgoal_fn or default_subgoal
         self.on_unsolvable = on_unsolvable

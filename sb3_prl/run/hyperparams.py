@@ -71,30 +71,21 @@ def literal(text: str, policy: ImportPolicy, what: str) -> Any:
 
 
 def learning_rate(value: float | str, what: str = "learning_rate") -> float | LinearSchedule:
-    """A learning rate as a config writes it: a number; rl-zoo's ``lin_X`` (X decayed
-    linearly to 0 over the run, SB3's progress from 1 to 0); or ``lin_X_Y_F``, X decayed
-    linearly to Y over the first fraction F of the run and Y after it (SB3's
-    :class:`~stable_baselines3.common.utils.LinearSchedule`), for a rate that is high only
-    while the agent is first learning.
+    """A learning rate as a config writes it: a number, or rl-zoo's ``lin_X`` (X decayed
+    linearly to 0 over the run, SB3's progress from 1 to 0). A rate that decays to a
+    floor is PRLDQN's ``learning_rate_decay: {final: F, fraction: X}``, beside a number,
+    which rl-zoo reads too.
 
     :raises ConfigError: naming ``what`` and the value, for anything else.
     """
     if isinstance(value, str) and value.startswith("lin_"):
-        parts = value[4:].split("_")
-        if len(parts) not in (1, 3):
+        if value.count("_") > 1:
             raise ConfigError(
-                f"{what}={value!r}: lin_X or lin_X_Y_F (X to Y over the first fraction F) is needed"
+                f"{what}={value!r}: a number or lin_X is needed; for a rate that decays to "
+                "a floor write learning_rate: X with learning_rate_decay: "
+                "{final: Y, fraction: F}"
             )
-        start = _rate(parts[0], value, what)
-        if len(parts) == 1:
-            return LinearSchedule(start, 0.0, 1.0)
-        end = _rate(parts[1], value, what)
-        fraction = _number(parts[2], value, what)
-        if not 0.0 < fraction <= 1.0:
-            raise ConfigError(
-                f"{what}={value!r}: the fraction of the run F={parts[2]} must be in (0, 1]"
-            )
-        return LinearSchedule(start, end, fraction)
+        return LinearSchedule(_rate(value[4:], value, what), 0.0, 1.0)
     return _rate(value, value, what)
 
 
@@ -104,9 +95,7 @@ def _number(text: object, value: object, what: str) -> float:
             raise ValueError(text)  # float() would read "1_0" as 10
         return float(text)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise ConfigError(
-            f"{what}={value!r}: a number, rl-zoo's lin_X or lin_X_Y_F is needed"
-        ) from None
+        raise ConfigError(f"{what}={value!r}: a number or rl-zoo's lin_X is needed") from None
 
 
 def _rate(text: object, value: object, what: str) -> float:

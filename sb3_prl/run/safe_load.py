@@ -72,11 +72,6 @@ _PICKLE_CLASSES = {
     ("sb3_prl.common.statistics", "SubgoalStatistics"),
     ("sb3_prl.common.statistics", "SubgoalRecord"),
     ("sb3_prl.learn.exploration", "SubgoalExploration"),
-    # a subgoal's counts as saves before SubgoalStatistics pickled them, and both under
-    # the module path of saves before the regrouping into rooms
-    ("sb3_prl.learn.exploration", "_Stats"),
-    ("sb3_prl.exploration", "SubgoalExploration"),
-    ("sb3_prl.exploration", "_Stats"),
 }
 _NUMPY_REBUILDERS = {
     (f"numpy{core}.{module}", name)

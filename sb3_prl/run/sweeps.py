@@ -18,13 +18,8 @@ from sb3_prl.common.errors import ConfigError
 from sb3_prl.core.wrapper import find_prl_wrapper
 from sb3_prl.learn.dqn import PRLDQN
 
-# PRL options a sweep may set: name -> (the PlannerGuidedWrapper attribute it sets).
-PRL_OPTIONS = {
-    "max_subgoal_steps": "max_subgoal_steps",
-    "intrinsic_reward": "intrinsic_weight",
-    "deviation_penalty": "deviation_penalty",
-    "step_penalty": "step_penalty",
-}
+# PRL options a sweep may set: the keywords of PlannerGuidedWrapper.configure.
+PRL_OPTIONS = ("max_subgoal_steps", "intrinsic_reward", "deviation_penalty", "step_penalty")
 
 
 def configure_prl(env: Any, options: Mapping[str, Any]) -> None:
@@ -37,17 +32,13 @@ def configure_prl(env: Any, options: Mapping[str, Any]) -> None:
     while hasattr(env, "venv"):  # VecEnv wrappers (VecTransposeImage, ...)
         env = env.venv
     if not hasattr(env, "envs") and hasattr(env, "env_method"):  # SubprocVecEnv
-        for name, value in options.items():
-            env.env_method("set_wrapper_attr", PRL_OPTIONS[name], value)
+        env.env_method("configure", **options)
         return
     for sub in getattr(env, "envs", [env]):
         prl = find_prl_wrapper(sub)
         if prl is None:
             raise ConfigError(f"prl_options need a PlannerGuidedWrapper in the env, got {sub}")
-        for name, value in options.items():
-            if name == "intrinsic_reward" and prl.reward.mode == "extrinsic":
-                continue  # the wrapper pays no intrinsic reward in that mode
-            setattr(prl, PRL_OPTIONS[name], type(getattr(prl, PRL_OPTIONS[name]))(value))
+        prl.configure(**options)
 
 
 class ZooPRLDQN(PRLDQN):

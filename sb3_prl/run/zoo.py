@@ -144,7 +144,8 @@ def check_zoo_conf(args: Sequence[str]) -> None:
     if isinstance(rate, str) and rate.count("_") > 1:  # rl-zoo would fail to unpack it
         raise ConfigError(
             f"{path}: {env_id}: learning_rate={rate!r}: rl-zoo reads a number or lin_X only; "
-            "lin_X_Y_F is sb3-prl train's (sb3-prl train --conf FILE)"
+            "for a rate that decays to a floor write learning_rate: X with "
+            "learning_rate_decay: {final: Y, fraction: F}"
         )
 
 
