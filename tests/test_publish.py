@@ -17,6 +17,7 @@ from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.run.cli import main
 from sb3_prl.run.publish import build_model_repo, load_published
 from sb3_prl.run.safe_load import UntrustedModelError
+from sb3_prl.run.sources import open_model_source
 from sb3_prl.run.training import ModelLoadError, TrainConfig, load_model, train
 
 
@@ -80,6 +81,30 @@ def test_evaluate_command_prints_reward_success_and_subgoals(
     out = capsys.readouterr().out
     assert "extrinsic reward" in out and "success rate" in out and "subgoal pickup" in out
     assert video.stat().st_size > 0
+
+
+def _frames_in(video: Path) -> int:
+    """The frames a video file holds, read back one by one (a header's count can lie)."""
+    capture = cv2.VideoCapture(str(video))
+    count = 0
+    while capture.read()[0]:
+        count += 1
+    capture.release()
+    return count
+
+
+def test_a_video_shows_each_game_from_its_reset_to_after_its_last_step(
+    run_dir: Path, tmp_path: Path
+) -> None:
+    # A frame before every step only would end the video one step early: a won game's
+    # last frame, with the door open or the final score, would be missing.
+    video = tmp_path / "games.mp4"
+    args = ["evaluate", str(run_dir), "--games", "2", "--video", str(video), "--video-games", "2"]
+    assert main(args) == 0
+    source = open_model_source(run_dir)
+    env = source.make_env()
+    played = evaluate_games(source.load(env), env, 2, seed=0)
+    assert _frames_in(video) == sum(played.lengths) + 2  # per game: its steps + 1
 
 
 @pytest.mark.parametrize("damage", ["truncate", "garbage"])

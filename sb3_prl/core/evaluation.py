@@ -109,7 +109,9 @@ def evaluate_games(
     :param group: the key of subgoal statistics, see :func:`subgoal_group`.
     :param progress: show a progress bar.
     :param frames: if given, ``env.render()`` frames are appended to it (for videos: a
-        list, or a writer that keeps none, such as ``sb3_prl.run.video.VideoRecorder``).
+        list, or a writer that keeps none, such as ``sb3_prl.run.video.VideoRecorder``):
+        a game of ``n`` steps gives ``n + 1`` frames, the one after its reset and one
+        after each step, so a video ends on what the last step did.
     :param frame_games: render only the first ``frame_games`` games (None: all): a
         video of one game need not slow the other games down.
     :param meta: the meta-controller that chooses every subgoal after each reset of a
@@ -154,9 +156,10 @@ def evaluate_games(
         if meta is not None:
             obs, _ = meta.choose_subgoal(env, obs, deterministic=deterministic)
         total, length = 0.0, 0
+        sink = frames if frame_games is None or game < frame_games else None
         while True:
-            if frames is not None and (frame_games is None or game < frame_games):
-                frames.append(np.asarray(env.render()))
+            if sink is not None:
+                sink.append(np.asarray(env.render()))
             action, _ = model.predict(obs, deterministic=deterministic)
             if explore is not None:
                 action = explore(action)
@@ -172,6 +175,8 @@ def evaluate_games(
             game_over = keys.GAME_EPISODE in info if prl is not None else terminated or truncated
             if game_over:
                 successes.append(bool(info.get(keys.IS_SUCCESS, False)))
+                if sink is not None:  # the frame after the final step: its score, its door
+                    sink.append(np.asarray(env.render()))
                 break
             if terminated or truncated:
                 obs, _ = env.reset()
