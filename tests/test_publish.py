@@ -4,16 +4,20 @@ from __future__ import annotations
 
 import json
 import pickle
+import shutil
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import cloudpickle
 import cv2
+import gymnasium as gym
 import pytest
 import yaml
 from tampering import MARKER, RunsCode, tamper
 
 from sb3_prl.core.evaluation import evaluate_games
+from sb3_prl.envs.keydoor import make_keydoor_prl_env
 from sb3_prl.run.cli import main
 from sb3_prl.run.publish import build_model_repo, load_published
 from sb3_prl.run.safe_load import UntrustedModelError
@@ -154,6 +158,35 @@ def test_publish_a_bare_zip_with_its_env_evaluates_it_and_says_so(
     assert main([*args, "--env", "sb3_prl/KeyDoor-PRL-v0", "--games", "2"]) == 0
     results = json.loads((out / "results.json").read_text())
     assert results["n_games"] == 2 and results["evaluation"].startswith("played when publishing")
+
+
+# --------------------------------------------- publish: a user's env that cannot render
+def keydoor_that_cannot_render() -> gym.Env:
+    """A user's first factory: the key-door env under PRL, and no keywords at all."""
+    return make_keydoor_prl_env()
+
+
+@pytest.fixture
+def plain_run(run_dir: Path, tmp_path: Path) -> Iterator[Path]:
+    """The key-door run, as if trained on an id whose factory takes no render_mode."""
+    env_id = "test_publish/PlainKeyDoor-v0"
+    gym.register(env_id, entry_point=keydoor_that_cannot_render)
+    folder = shutil.copytree(run_dir, tmp_path / "plain")
+    config = yaml.safe_load((folder / "config.yml").read_text())
+    (folder / "config.yml").write_text(yaml.safe_dump({**config, "env_id": env_id}))
+    yield folder
+    del gym.registry[env_id]
+
+
+def test_publish_of_an_env_that_cannot_render_has_no_video_and_says_why(
+    plain_run: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "repo"
+    reason = r"without a replay video: test_publish/PlainKeyDoor-v0 cannot render .*--no-video"
+    with pytest.warns(UserWarning, match=reason):
+        assert main(["publish", str(plain_run), "--repo-id", "a/b", "--out", str(out)]) == 0
+    assert (out / "model.zip").is_file() and (out / "results.json").is_file()
+    assert not (out / "replay.mp4").exists()
 
 
 # ------------------------------------------------- loading what someone else published

@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import shutil
 import tempfile
+import warnings
 from contextlib import ExitStack
 from dataclasses import asdict, fields
 from pathlib import Path
@@ -150,8 +151,8 @@ def build_model_repo(
             (staging / "results.json").write_text(json.dumps(results, indent=2))
             progress.update(1)
 
-            if video:
-                video_env = envs.enter_context(source.make_env(render_mode="rgb_array"))
+            video_env = _video_env(source, envs) if video else None
+            if video_env is not None:
                 fps = video_env.metadata.get("render_fps", 10)
                 recorder = VideoRecorder(staging / "replay.mp4", fps=fps)  # frames not kept
                 evaluate_games(model, video_env, video_games, seed=0, frames=recorder)
@@ -173,6 +174,34 @@ def build_model_repo(
         if staging.exists():
             shutil.rmtree(staging)
     return target
+
+
+def _video_env(source: ModelSource, envs: ExitStack) -> gym.Env | None:
+    """The env that renders the replay video, or None (with a warning) where the env
+    refuses ``render_mode``: a user's factory need not take one, and the model, its PDDL
+    and its evaluation are worth publishing without a video."""
+    try:
+        return envs.enter_context(source.make_env(render_mode="rgb_array"))
+    except ConfigError as error:
+        if not _refuses_render_mode(error):
+            raise
+        warnings.warn(
+            f"published without a replay video: {source.config.env_id} cannot render "
+            f"(render_mode='rgb_array' refused: {error}). Pass --no-video (video=False) "
+            "to publish without one on purpose, or let the factory take render_mode and "
+            "hand it to the base env to record one",
+            stacklevel=3,
+        )
+        return None
+
+
+def _refuses_render_mode(error: ConfigError) -> bool:
+    """Whether making the env failed on its ``render_mode`` keyword (gymnasium's own
+    TypeError or the env's ValueError, kept as the cause by make_env), not on another."""
+    cause = error.__cause__
+    if isinstance(cause, TypeError):  # gymnasium adds every kwarg to the message: not those
+        return "keyword argument 'render_mode'" in str(cause)
+    return isinstance(cause, ValueError) and "render_mode" in str(cause)
 
 
 def _model_card(config: Any, repo_id: str, evaluation: GameEvaluation, how: str) -> ModelCard:
