@@ -8,6 +8,7 @@ import shutil
 import sys
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import cloudpickle
 import cv2
@@ -16,8 +17,10 @@ import pytest
 import yaml
 from tampering import MARKER, RunsCode, tamper
 
+from sb3_prl.common.errors import ConfigError
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.keydoor import make_keydoor_prl_env
+from sb3_prl.planning.domains import domain_files
 from sb3_prl.run.cli import main
 from sb3_prl.run.publish import build_model_repo, load_published
 from sb3_prl.run.safe_load import UntrustedModelError
@@ -166,16 +169,39 @@ def keydoor_that_cannot_render() -> gym.Env:
     return make_keydoor_prl_env()
 
 
+def keydoor_with_its_own_pddl(**kwargs: Any) -> gym.Env:
+    """A user's factory that names its PDDL files itself and hands the rest on."""
+    domain, problem = domain_files("keydoor")
+    return make_keydoor_prl_env(domain=domain, problem=problem, **kwargs)
+
+
+USER_FACTORIES = {
+    "test_publish/PlainKeyDoor-v0": keydoor_that_cannot_render,
+    "test_publish/OwnPddlKeyDoor-v0": keydoor_with_its_own_pddl,
+}
+
+
 @pytest.fixture
-def plain_run(run_dir: Path, tmp_path: Path) -> Iterator[Path]:
-    """The key-door run, as if trained on an id whose factory takes no render_mode."""
-    env_id = "test_publish/PlainKeyDoor-v0"
-    gym.register(env_id, entry_point=keydoor_that_cannot_render)
-    folder = shutil.copytree(run_dir, tmp_path / "plain")
+def user_envs() -> Iterator[None]:
+    for env_id, factory in USER_FACTORIES.items():
+        gym.register(env_id, entry_point=factory)
+    yield
+    for env_id in USER_FACTORIES:
+        del gym.registry[env_id]
+
+
+def _run_on(env_id: str, run_dir: Path, folder: Path) -> Path:
+    """The key-door run, as if trained on ``env_id`` (the same env, by another factory)."""
+    shutil.copytree(run_dir, folder)
     config = yaml.safe_load((folder / "config.yml").read_text())
     (folder / "config.yml").write_text(yaml.safe_dump({**config, "env_id": env_id}))
-    yield folder
-    del gym.registry[env_id]
+    return folder
+
+
+@pytest.fixture
+def plain_run(run_dir: Path, tmp_path: Path, user_envs: None) -> Path:
+    """The key-door run, as if trained on an id whose factory takes no render_mode."""
+    return _run_on("test_publish/PlainKeyDoor-v0", run_dir, tmp_path / "plain")
 
 
 def test_publish_of_an_env_that_cannot_render_has_no_video_and_says_why(
@@ -187,6 +213,37 @@ def test_publish_of_an_env_that_cannot_render_has_no_video_and_says_why(
         assert main(["publish", str(plain_run), "--repo-id", "a/b", "--out", str(out)]) == 0
     assert (out / "model.zip").is_file() and (out / "results.json").is_file()
     assert not (out / "replay.mp4").exists()
+
+
+@pytest.mark.parametrize("env_id", list(USER_FACTORIES))
+def test_a_factory_that_takes_no_pddl_or_sets_its_own_loads_its_published_folder(
+    env_id: str, run_dir: Path, tmp_path: Path, user_envs: None
+) -> None:
+    # load_published hands the folder's PDDL to the factory as domain= and problem=; a
+    # factory that takes none, or names its own (once a TypeError: "got multiple values
+    # for keyword argument 'domain'"), is made as it is, on the same PDDL.
+    run = _run_on(env_id, run_dir, tmp_path / "run")
+    folder = build_model_repo(run, "a/b", tmp_path / "repo", video=False)
+    model, env = load_published(folder)
+    published = json.loads((folder / "results.json").read_text())
+    again = evaluate_games(model, env, 3, seed=published["evaluation_seed"], group="schema")
+    assert again.rewards == published["rewards"]
+
+
+def test_a_factory_whose_own_pddl_is_not_the_folders_is_refused_with_the_fix(
+    run_dir: Path, tmp_path: Path, user_envs: None
+) -> None:
+    run = _run_on("test_publish/OwnPddlKeyDoor-v0", run_dir, tmp_path / "run")
+    folder = build_model_repo(run, "a/b", tmp_path / "repo", video=False)
+    with (folder / "problem.pddl").open("a") as problem:
+        problem.write("; edited after training\n")
+    expected = (
+        r"OwnPddlKeyDoor-v0's factory sets its own domain and problem \(multiple values for "
+        r"keyword argument 'domain'\), not the folder's \(problem.pddl: .*let the factory "
+        r"take domain= and problem="
+    )
+    with pytest.raises(ConfigError, match=expected):
+        load_published(folder)
 
 
 # ------------------------------------------------- loading what someone else published

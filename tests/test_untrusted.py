@@ -338,7 +338,12 @@ def test_loading_from_inside_the_folder_takes_it_off_the_import_path(
     monkeypatch.setattr(sys, "path", ["", *sys.path])
     load_published("." if where == "inside" else folder.name)
     assert "" not in sys.path and str(here) not in sys.path
-    assert any("taken off the import path" in str(w.message) for w in recwarn)
+    said = {
+        "inside": "the current folder is inside this model folder",
+        "beside": "this model folder is inside the current folder",
+    }[where]
+    message = f"{said}, so the current folder was taken off the import path (sys.path)"
+    assert any(message in str(w.message) for w in recwarn), [str(w.message) for w in recwarn]
 
 
 def test_loading_from_further_away_leaves_the_import_path_alone(

@@ -143,17 +143,60 @@ def make_env(
         env: gym.Env = Monitor(_make(config.env_id, kwargs), monitor_file)
         env = apply_env_wrappers(env, config.env_wrapper, imports, pddl)
     else:
-        if pddl is not None:
-            kwargs.update(domain=pddl[0], problem=pddl[1])
         takes_monitor = monitor_file is not None and _accepts_monitor_file(config.env_id)
         if takes_monitor:
             kwargs["monitor_file"] = monitor_file
-        env = _make(config.env_id, kwargs)
+        if pddl is None:
+            env = _make(config.env_id, kwargs)
+        else:
+            env = _make_published(config.env_id, kwargs, pddl)
         if monitor_file is not None and not takes_monitor:
             env = _attach_monitor(env, monitor_file)
     if find_prl_wrapper(env) is not None and _find_wrapper(env, GameStatistics) is None:
         env = GameStatistics(env)
     return env
+
+
+def _make_published(env_id: str, kwargs: dict[str, Any], pddl: tuple[str, str]) -> gym.Env:
+    """The env of a published folder, on the folder's own domain.pddl and problem.pddl.
+
+    They go to the factory as ``domain=`` and ``problem=`` (sb3_prl's factories take
+    them). A factory that sets its own (it takes no such keyword, or passes its own to
+    the PlannerGuidedWrapper) is made without them: its files must then say what the
+    folder's say, the PDDL the model was trained with.
+    """
+    try:
+        return _make(env_id, {**kwargs, "domain": pddl[0], "problem": pddl[1]})
+    except ConfigError as error:
+        clash = _PDDL_CLASH.search(str(error.__cause__)) if error.__cause__ else None
+        if clash is None:
+            raise
+    env = _make(env_id, kwargs)
+    prl = find_prl_wrapper(env)
+    if prl is None:
+        return env
+    task = prl.source.task
+    theirs = (Path(task.domain_file), Path(task.problem_file))
+    differ = [
+        Path(ours).name
+        for ours, own in zip(pddl, theirs, strict=True)
+        if Path(ours).read_text(encoding="utf-8") != own.read_text(encoding="utf-8")
+    ]
+    if differ:
+        env.close()
+        raise ConfigError(
+            f"{Path(pddl[0]).parent}: {env_id}'s factory sets its own domain and problem "
+            f"({clash[0]}), not the folder's ({' and '.join(differ)}: the PDDL the model "
+            "was trained with): let the factory take domain= and problem= and hand them "
+            "to the PlannerGuidedWrapper, as sb3_prl's factories do"
+        )
+    return env
+
+
+# A factory that takes no domain= (or problem=), or sets it itself: TypeError's words.
+_PDDL_CLASH = re.compile(
+    r"(unexpected keyword argument|multiple values for (keyword )?argument) '(domain|problem)'"
+)
 
 
 def _confined(kwargs: dict[str, Any], imports: ImportPolicy, what: str) -> dict[str, Any]:

@@ -289,6 +289,15 @@ def load_published(
     By default nothing in the zip is unpickled (its pickled entries are rebuilt from the
     folder's config.yml) and the config may import only from sb3_prl and ``gym_packages``
     (atoms, wrappers, env packages); ``trust=True`` allows the rest.
+
+    The env's factory is called with the folder's config.yml env kwargs, ``env_kwargs``
+    over them, and ``domain=`` and ``problem=``: the paths of the folder's own
+    domain.pddl and problem.pddl, so that the model meets the PDDL it was trained with
+    (sb3_prl's factories hand them to the PlannerGuidedWrapper; an rl-zoo
+    ``env_wrapper`` gets them instead). A factory that takes neither keyword, or sets
+    its own, is called without them, and its own files must hold the folder's text.
+
+    :raises ConfigError: where such a factory's own PDDL is not the folder's.
     """
     source = open_model_source(folder, gym_packages=gym_packages, trust=trust)
     env = source.make_env(**env_kwargs)

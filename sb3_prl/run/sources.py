@@ -135,9 +135,14 @@ def _leave_the_import_path(folder: Path) -> None:
     entries = [p for p in sys.path if p in ("", ".") or Path(p).resolve() == here]
     if entries:
         sys.path[:] = [p for p in sys.path if p not in entries]
+        where = (
+            "the current folder is inside this model folder"
+            if here.is_relative_to(inside)
+            else "this model folder is inside the current folder"
+        )
         warnings.warn(
-            f"{folder}: the current folder is inside this model folder, so it was taken off "
-            "the import path (sys.path): its files cannot stand in for installed modules",
+            f"{folder}: {where}, so the current folder was taken off the import path "
+            "(sys.path): the model folder's files cannot stand in for installed modules",
             stacklevel=3,
         )
 
