@@ -90,6 +90,16 @@ def test_evaluate_command_prints_reward_success_and_subgoals(
     assert video.stat().st_size > 0
 
 
+def test_evaluate_hides_its_progress_bar_with_no_progress_as_train_does(
+    run_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["evaluate", str(run_dir), "--games", "2"]) == 0
+    assert "evaluate: 100%" in capsys.readouterr().err  # tqdm's bar, on stderr
+    assert main(["evaluate", str(run_dir), "--games", "2", "--no-progress"]) == 0
+    shown = capsys.readouterr()
+    assert "evaluate:" not in shown.err and "success rate" in shown.out
+
+
 def _frames_in(video: Path) -> int:
     """The frames a video file holds, read back one by one (a header's count can lie)."""
     capture = cv2.VideoCapture(str(video))

@@ -155,6 +155,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "--video-games", type=int, default=1, help="how many games --video records"
     )
     evaluate.add_argument("--stochastic", action="store_true", help="sample actions")
+    evaluate.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     _model_source_args(evaluate)
     _threads_arg(evaluate)
 
@@ -309,7 +310,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             deterministic=not args.stochastic,
             seed=args.seed,
             group=config.subgoal_group,
-            progress=True,
+            progress=not args.no_progress,
             frames=frames,
             frame_games=args.video_games,
         )
