@@ -113,7 +113,7 @@ class LoopFinder:
             cycle = self.actions[self.seen[state] :]
             self.loop = {
                 "step": step,
-                "subgoal": subgoal,  # not a contract key: the record's field
+                "subgoal": subgoal,
                 "cycle": cycle_kind(cycle),
                 "length": len(cycle),
             }
@@ -156,11 +156,11 @@ def main(args: Args) -> None:
     games = [play(model, env, s) for s in seeds]
     failed = [g for g in games if not g["success"]]
     kinds = Counter(g["loop"]["cycle"] if g["loop"] else "no-loop" for g in failed)
-    subgoals = Counter(g["loop"]["subgoal"] for g in failed if g["loop"])  # not a contract key
+    subgoals = Counter(g["loop"]["subgoal"] for g in failed if g["loop"])
     record = {
         "seed": args.seed,
         "steps": args.steps,
-        "observation": observation_name(args.near, args.view_size),  # not a contract key
+        "observation": observation_name(args.near, args.view_size),
         "gamma": method_gamma("prl-dqn", config),
         "test_set": f"DoorKey-{args.size}x{args.size} seeds {args.test_seeds}",
         "greedy_success_rate": 1 - len(failed) / len(games),
@@ -174,7 +174,7 @@ def main(args: Args) -> None:
     records = json.loads(out.read_text()) if out.exists() else []
 
     def key(r: dict[str, Any]) -> tuple[Any, ...]:
-        observation = r.get("observation")  # not a contract key
+        observation = r.get("observation")
         return (r["seed"], r["test_set"], observation, r["steps"], r.get("gamma", 0.95))
 
     records = [r for r in records if key(r) != key(record)]

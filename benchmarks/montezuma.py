@@ -94,7 +94,7 @@ class Args:
     restore_prob: float = 0.5  # curriculum: after a failure, restore an archived start
     restart_prob: float = 0.0  # curriculum: after a failure, restart the game
     rehearsal: float = 0.1  # curriculum: weight floor of a mastered subgoal
-    focus: Literal["plan", "all"] = "plan"  # not a contract key: SubgoalCurriculum's
+    focus: Literal["plan", "all"] = "plan"
     """curriculum: restore subgoals of real-reset plans, or all subgoals"""
     timeout_terminates: bool = False  # a subgoal timeout is a failure, not a truncation
     n_steps: int = 1  # n-step returns (sb3_prl.learn.buffers.DictNStepReplayBuffer) when > 1

@@ -312,7 +312,7 @@ def seed_record(out: Path, name: str, seed: int) -> dict[str, Any] | None:
         if success:
             skill = min(success, key=success.get)
             record["weakest_skill"] = {
-                "subgoal": skill,  # not a contract key: the record's field
+                "subgoal": skill,
                 "greedy_success": success[skill],
             }
             record["final_door_rate_100_games"] = json.loads(final.read_text())["eval_success"]

@@ -409,7 +409,7 @@ def main_model(args: Args) -> None:
         f"(RAM in the loop), {doors[1]:.0%} (pixels in the loop); "
         f"{result['agreement']:.2%} of {result['atom_reads']} atom reads agree"
     )
-    print(f"{'subgoal':<45} {'ram: won/tried':>15} {'pixels: won/tried':>18}")  # not a contract key
+    print(f"{'subgoal':<45} {'ram: won/tried':>15} {'pixels: won/tried':>18}")
     for subgoal, (won, tried) in result["ram_in_loop"]["per_subgoal"].items():
         other = result["pixels_in_loop"]["per_subgoal"].get(subgoal, [0, 0])
         print(f"{subgoal:<45} {won:>8}/{tried:<6} {other[0]:>11}/{other[1]:<6}")

@@ -360,7 +360,7 @@ def print_row(r: dict[str, Any]) -> None:
     random_steps = r["random_mean_success_steps"]
     steps_to_90 = r["steps_to_90"] if reached else "not reached" if trained else "-"
     print(
-        f"{r['index']:>3} {r['subgoal']:<44}{pct(r['random_success']):>8}"  # not a contract key
+        f"{r['index']:>3} {r['subgoal']:<44}{pct(r['random_success']):>8}"
         f"{'-' if random_steps is None else f'{random_steps:.0f}':>8}"
         f"{steps_to_90:>13}"
         f"{r['attempts_to_90'] if reached else '-':>9}{pct(r['best_greedy']):>8}"
@@ -404,7 +404,7 @@ def main(args: Args) -> list[dict[str, Any]]:
         rnd = random_success(eval_env, eval_starts[k], args.random_attempts, args.seed)
         record: dict[str, Any] = {
             "index": k,
-            "subgoal": start.subgoal,  # not a contract key: the record's field
+            "subgoal": start.subgoal,
             "route_step": start.step,
             "random_success": rnd.success,
             "random_attempts": rnd.attempts,
@@ -423,7 +423,7 @@ def main(args: Args) -> list[dict[str, Any]]:
         if not args.random_only:
             print_row(record)
     print(
-        f"{'':>3} {'subgoal':<44}"  # not a contract key: a column
+        f"{'':>3} {'subgoal':<44}"
         f"{'random':>8}{'r.steps':>8}{'steps to 90':>13}{'attempts':>9}{'best':>8}{'steps':>9}"
     )
     for r in records:

@@ -261,9 +261,10 @@ def test_the_planning_modules_import_each_other_without_a_cycle() -> None:
 
 def test_a_snapshot_names_its_subgoal_type() -> None:
     from sb3_prl.core.snapshots import PRLState
-    from sb3_prl.planning.subgoals import Subgoal
+    from sb3_prl.planning.subgoals import SourceState, Subgoal
 
-    assert typing.get_type_hints(PRLState)["subgoal"] is Subgoal
+    assert typing.get_type_hints(PRLState)["source"] is SourceState
+    assert typing.get_type_hints(SourceState)["subgoal"] is Subgoal
 
 
 def test_a_game_over_without_a_decided_attempt_says_game_over() -> None:

@@ -182,7 +182,7 @@ def test_games_stay_counted_right_in_subprocesses() -> None:
         for i, info in enumerate(infos):
             if "game_episode" in info:
                 lengths[i] += info["game_episode"]["l"]
-                restores[i] += info["game_episode"]["restores"]
+                restores[i] += info["game_episode"].get("restores", 0)
     in_progress = [prl.games.length for prl in env.get_attr("prl")]
     env.close()
     assert [done + now for done, now in zip(lengths, in_progress, strict=True)] == [steps] * 2

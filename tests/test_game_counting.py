@@ -64,7 +64,7 @@ def test_game_lengths_and_restores_sum_to_what_was_played(
     steps, games = play_until_a_game_ends(env, min_steps=2_000)
     env.close()
     assert sum(game["l"] for game in games) == steps
-    assert sum(game["restores"] for game in games) == env.restores
+    assert sum(game.get("restores", 0) for game in games) == env.restores
     assert load_results(str(tmp_path))["l"].sum() == steps  # Monitor's rows: the same games
     assert (env.restores > 500) == (restore_prob > 0)
     assert (env.starts["restart"] > 50) == (restart_prob > 0)
@@ -77,7 +77,7 @@ def test_a_restart_ends_the_game_on_the_step_whose_attempt_failed(tmp_path: Path
         *_, terminated, truncated, info = env.step(4)
     assert info["subgoal_outcome"] == "timeout" and (terminated or truncated)
     assert info["game_episode"]["l"] == info["episode"]["l"] == 3  # PRL's and Monitor's
-    assert info["game_episode"]["truncated"] and info["game_episode"]["restores"] == 0
+    assert info["game_episode"]["truncated"] and "restores" not in info["game_episode"]
     _, info = env.reset()
     assert info["curriculum_start"] == "restart"
     assert env.unwrapped.steps == 0  # type: ignore[attr-defined]  # a real reset of the game
@@ -136,7 +136,7 @@ def test_games_are_counted_right_in_subprocesses(tmp_path: Path) -> None:
             steps[i] += 1
             if "game_episode" in info:
                 game = info["game_episode"]
-                reported[i].append((game["l"], game["restores"]))
+                reported[i].append((game["l"], game.get("restores", 0)))
                 counted[i].append((steps[i], restores[i]))
                 steps[i], restores[i] = 0, 0
             if dones[i] and env.reset_infos[i]["curriculum_start"] == "restore":

@@ -381,7 +381,11 @@ def test_hdqn_runs_several_envs() -> None:
     # SB3's own flat policy works as the controller too
     model = HDQN(MultiInputPolicy, vec_env, **keydoor_hyperparams(learning_starts=100))
     model.learn(600)
-    assert model.meta_controller.replay_buffer.size() > 100
+    meta = model.meta_controller
+    assert meta.replay_buffer.size() > 100
+    # its clock is HDQN's, over both envs: set once, never rewritten by a step
+    assert meta.n_envs == 2 and meta.replay_buffer.n_envs == 1
+    assert meta._n_calls == model._n_calls == 300
 
 
 def test_hdqn_refuses_bad_arguments() -> None:
@@ -445,7 +449,7 @@ def test_the_meta_controller_learns_which_subgoal_pays_among_those_allowed() -> 
     before = values()
     for _ in range(30):
         meta.train_meta(20, 1.0, model.logger)  # SB3's DQN.train, logged as HDQN's meta/*
-        meta.step(1.0, 1, model.logger)  # and its _on_step: the target network follows
+        meta.step(1.0, model.logger)  # and its _on_step: the target network follows
     after = values()
     assert after[1] == pytest.approx(1.0, abs=0.1) and after[0] == pytest.approx(0.0, abs=0.1)
     assert not (before[1] - before[0] > 0.5)  # it was not so before learning

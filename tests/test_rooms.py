@@ -41,3 +41,69 @@ def test_a_room_imports_only_the_rooms_above_it(room: str) -> None:
         and not any(module == a or module.startswith(a + ".") for a in allowed)
     }
     assert not wrong, sorted(wrong)
+
+
+def _written_attributes(path: Path) -> list[tuple[int, ast.Attribute]]:
+    """The attributes a module assigns to (``x.a = ...``, ``x.a += ...``, in tuples too)."""
+    return _written_attributes_of(ast.parse(path.read_text()))
+
+
+def _is_own(node: ast.Attribute) -> bool:
+    return isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")
+
+
+def _last_name(node: ast.expr) -> str:
+    if isinstance(node, ast.Attribute):
+        return node.attr
+    return node.id if isinstance(node, ast.Name) else ""
+
+
+def _fields_of(path: Path, classes: set[str]) -> set[str]:
+    """The attributes that ``classes`` of the module at ``path`` set on ``self``."""
+    fields = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ClassDef) and node.name in classes:
+            fields |= {n.attr for _, n in _written_attributes_of(node) if _is_own(n)}
+    return fields
+
+
+def _written_attributes_of(tree: ast.AST) -> list[tuple[int, ast.Attribute]]:
+    return [
+        (node.lineno, node)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store)
+    ]
+
+
+def test_no_module_writes_another_objects_private_fields() -> None:
+    wrong = [
+        f"{path.relative_to(PACKAGE)}:{line}: {ast.unparse(node)} = ..."
+        for path in PACKAGE.rglob("*.py")
+        for line, node in _written_attributes(path)
+        if node.attr.startswith("_") and not node.attr.startswith("__") and not _is_own(node)
+    ]
+    assert wrong == []
+
+
+# The settings a sweep or a user may change mid-run, written where they are read
+# (PlannerGuidedWrapper.configure); everything else of the plan is the planning room's.
+PLANNING_SETTINGS = {"max_subgoal_steps"}
+
+
+def test_only_the_planning_room_writes_the_plans_state() -> None:
+    """Snapshots and the curriculum put a game back through SubgoalSource's and
+    PlanTracker's own get_state/set_state, not by writing their fields."""
+    planning = PACKAGE / "planning"
+    fields = _fields_of(planning / "subgoals.py", {"SubgoalSource"})
+    fields |= _fields_of(planning / "tracker.py", {"PlanTracker"})
+    assert {"task", "tracker", "plan", "index", "state", "subgoal", "steps"} <= fields
+    wrong = [
+        f"{path.relative_to(PACKAGE)}:{line}: {ast.unparse(node)} = ..."
+        for path in PACKAGE.rglob("*.py")
+        if planning not in path.parents
+        for line, node in _written_attributes(path)
+        if not _is_own(node)
+        and node.attr in fields - PLANNING_SETTINGS
+        and _last_name(node.value).endswith(("source", "tracker"))
+    ]
+    assert wrong == []

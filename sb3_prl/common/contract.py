@@ -56,6 +56,10 @@ GAME_EPISODE: Final = "game_episode"
 # Only with PlannerGuidedWrapper(hindsight=True), on a deviation that was another valid step.
 HINDSIGHT_GOALS: Final = "hindsight_goals"
 HINDSIGHT_REWARDS: Final = "hindsight_rewards"
+# Only under GameStatistics: a subgoal episode's own is_success, where no game ended.
+SUBGOAL_EPISODE_IS_SUCCESS: Final = "subgoal_episode_is_success"
+# Only under SubgoalCurriculum, in a reset's info: how the attempt started.
+CURRICULUM_START: Final = "curriculum_start"
 INFO_KEYS: Final = (
     EXTRINSIC_REWARD,
     SUBGOAL,
@@ -70,8 +74,15 @@ INFO_KEYS: Final = (
     GAME_EPISODE,
     HINDSIGHT_GOALS,
     HINDSIGHT_REWARDS,
+    SUBGOAL_EPISODE_IS_SUCCESS,
+    CURRICULUM_START,
 )
-"""Every key a PRL env may write into ``info``."""
+"""Every key a PRL env (or a wrapper of the package around one) may write into ``info``."""
+
+# ------------------------------------------------------------------ reset options
+RESET_GAME: Final = "reset_game"
+"""``env.reset(options={RESET_GAME: True})``: a real reset, whatever the game's state."""
+RESET_OPTIONS: Final = (RESET_GAME,)
 
 # ------------------------------------------------------------------ observation keys
 OBSERVATION: Final = "observation"

@@ -76,7 +76,7 @@ def check_step(observation: Any, reward: Any, step: int) -> None:
     :param reward: its reward, or None after a reset.
     :param step: the step of the game that returned them; 0 for its reset.
     """
-    found = first_non_finite(observation, "observation")  # not a contract key: a label
+    found = first_non_finite(observation, "observation")
     if found is None and reward is not None:
         found = first_non_finite(reward, "reward")
     if found is not None:

@@ -231,5 +231,5 @@ def _begin_game(
     """
     if start is None or prl is None:
         return env.reset(seed=seed)
-    env.reset(seed=seed, options={"reset_game": True})
+    env.reset(seed=seed, options={keys.RESET_GAME: True})
     return prl.restore(start)

@@ -157,5 +157,5 @@ class GameStatistics(gym.Wrapper):
         ended = terminated or truncated
         if ended and keys.GAME_EPISODE not in info and keys.IS_SUCCESS in info:
             info = dict(info)
-            info["subgoal_episode_is_success"] = info.pop(keys.IS_SUCCESS)
+            info[keys.SUBGOAL_EPISODE_IS_SUCCESS] = info.pop(keys.IS_SUCCESS)
         return obs, reward, terminated, truncated, info

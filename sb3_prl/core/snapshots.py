@@ -25,8 +25,7 @@ from typing import Any, Protocol, cast, runtime_checkable
 
 import gymnasium as gym
 
-from sb3_prl.planning import GroundedTask, Plan, PlanStatus, PlanTracker, State
-from sb3_prl.planning.subgoals import PlanNames, Subgoal, SubgoalSource
+from sb3_prl.planning.subgoals import SourceState, SubgoalSource
 
 
 @runtime_checkable
@@ -48,7 +47,7 @@ def _wrapper_fields() -> dict[type, tuple[str, ...]]:
 
     fields: dict[type, tuple[str, ...]] = {
         FrameStackObservation: ("obs_queue",),
-        AtariPreprocessing: ("lives", "game_over", "obs_buffer"),  # not a contract key
+        AtariPreprocessing: ("lives", "game_over", "obs_buffer"),
     }
     try:
         from stable_baselines3.common.atari_wrappers import EpisodicLifeEnv
@@ -134,22 +133,20 @@ def restore_env_state(env: gym.Env, state: EnvState) -> None:
 
 @dataclass(frozen=True)
 class PRLState:
-    """A snapshot of a PRL game (see :meth:`PlannerGuidedWrapper.get_state`)."""
+    """A snapshot of a PRL game (see :meth:`PlannerGuidedWrapper.get_state`): the env, the
+    detector, the planning side (:meth:`SubgoalSource.get_state`), and the latest
+    observation and info."""
 
     env: EnvState
     atoms: Any
-    task: GroundedTask
-    tracker: PlanTracker
-    plan: Plan | None
-    plan_index: int
-    plan_status: PlanStatus
+    source: SourceState
     obs: Any
     info: dict[str, Any]
-    state: State
-    start_state: State
-    subgoal: Subgoal
-    plan_names: tuple[str, ...]
-    subgoal_steps: int
+
+    @property
+    def plan_names(self) -> tuple[str, ...]:
+        """The remaining plan's action names at the snapshot."""
+        return self.source.plan_names
 
 
 def save_game(
@@ -158,22 +155,12 @@ def save_game(
     """Snapshot a game: the base ``env``, the ``atoms`` detector (if it is
     :class:`Snapshottable`), the plan and the attempt of ``source``, the latest ``obs`` and
     ``info``. The game's own counters are not part of it: a restore continues the game."""
-    tracker = source.tracker
     return PRLState(
         env=save_env_state(env),
         atoms=atoms.get_state() if isinstance(atoms, Snapshottable) else None,
-        task=source.task,
-        tracker=tracker,
-        plan=tracker.plan,
-        plan_index=tracker.index,
-        plan_status=tracker.status,
+        source=source.get_state(),
         obs=copy.deepcopy(obs),
         info=copy.deepcopy(info),
-        state=source.state,
-        start_state=source.start_state,
-        subgoal=source.subgoal,
-        plan_names=tuple(source.plan_names),
-        subgoal_steps=source.steps,
     )
 
 
@@ -184,15 +171,5 @@ def restore_game(
     restore_env_state(env, snapshot.env)
     if snapshot.atoms is not None:
         cast(Snapshottable, atoms).set_state(snapshot.atoms)
-    source.task, source.tracker = snapshot.task, snapshot.tracker
-    tracker = source.tracker
-    tracker.plan, tracker.index, tracker.status = (
-        snapshot.plan,
-        snapshot.plan_index,
-        snapshot.plan_status,
-    )
-    source.state, source.start_state = snapshot.state, snapshot.start_state
-    source.subgoal = snapshot.subgoal
-    source.plan_names = PlanNames(snapshot.plan_names)
-    source.steps = snapshot.subgoal_steps
+    source.set_state(snapshot.source)
     return copy.deepcopy(snapshot.obs), copy.deepcopy(snapshot.info)

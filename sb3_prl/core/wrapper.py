@@ -213,7 +213,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     ) -> tuple[dict[str, Any], dict[str, Any]]:
         """Start a controller episode: continue the game unless it is over (or seeded)."""
         source = self.source
-        new_game = self.games.over or seed is not None or (options or {}).get("reset_game")
+        new_game = self.games.over or seed is not None or (options or {}).get(keys.RESET_GAME)
         if new_game:
             self._obs, info = self.env.reset(seed=seed, options=options)
             if self.check_finite:

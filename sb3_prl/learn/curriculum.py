@@ -79,7 +79,7 @@ class SubgoalCurriculum(gym.Wrapper):
         rehearsal: float = 0.1,
         archive_size: int = 32,
         window: int = 50,
-        focus: Literal["plan", "all"] = "plan",  # not a contract key: a focus
+        focus: Literal["plan", "all"] = "plan",
         seed: int | None = None,
     ) -> None:
         super().__init__(env)
@@ -104,7 +104,7 @@ class SubgoalCurriculum(gym.Wrapper):
                 "restoring an ALE snapshot rewinds the emulator's frame counter, and with it "
                 "the game's time limit: give the PRL env max_game_steps= (e.g. 27000)"
             )
-        if focus not in ("plan", "all"):  # not a contract key
+        if focus not in ("plan", "all"):
             raise ValueError(f"focus must be 'plan' or 'all', got {focus!r}")
         self.focus = focus
         self.main_line: set[str] = set()
@@ -118,10 +118,14 @@ class SubgoalCurriculum(gym.Wrapper):
         self.archive: dict[str, list[PRLState]] = defaultdict(list)
         self._offered: dict[str, int] = defaultdict(int)  # starts seen, for the reservoir
         self.statistics: SubgoalStatistics[str] = SubgoalStatistics(self.window)
-        self.restores = 0
         self.starts: dict[str, int] = defaultdict(int)
-        self._game_restores = 0  # restores since the game's real reset
         self._next_start: Start = "reset"
+
+    @property
+    def restores(self) -> int:
+        """Restored starts so far, over all games (each game's own count is its
+        ``game_episode["restores"]``, kept by the wrapper's GameBook)."""
+        return self.starts["restore"]
 
     def success(self, subgoal: str) -> float:
         """A subgoal's success rate over its recent attempts (0 before the first)."""
@@ -143,7 +147,7 @@ class SubgoalCurriculum(gym.Wrapper):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         how = self._next_start
-        if seed is not None or (options or {}).get("reset_game"):
+        if seed is not None or (options or {}).get(keys.RESET_GAME):
             how = "reset"
         if how == "restore":
             obs, info = self._restore()
@@ -151,11 +155,10 @@ class SubgoalCurriculum(gym.Wrapper):
             obs, info = self.env.reset(seed=seed, options=options)
             self._remember(str(info[keys.SUBGOAL]))
         if how in ("reset", "restart"):
-            self._game_restores = 0
             self.main_line.update(info.get(keys.PLAN, ()))
         self._next_start = "continue"
         self.starts[how] += 1
-        info["curriculum_start"] = how
+        info[keys.CURRICULUM_START] = how
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -176,9 +179,6 @@ class SubgoalCurriculum(gym.Wrapper):
             self._next_start = self._choose_start()
             if self._next_start == "restart":
                 self.prl.end_game(info)
-                game_over = True
-        if game_over:
-            info[keys.GAME_EPISODE] = {**info[keys.GAME_EPISODE], "restores": self._game_restores}
         return obs, reward, terminated, truncated, info
 
     def _choose_start(self) -> Start:
@@ -209,9 +209,7 @@ class SubgoalCurriculum(gym.Wrapper):
         subgoal = names[int(self._rng.choice(len(names), p=weights / weights.sum()))]
         kept = self.archive[subgoal]
         snapshot = kept[int(self._rng.integers(len(kept)))]
-        self.restores += 1
-        self._game_restores += 1
-        return self.prl.restore(snapshot)
+        return self.prl.restore(snapshot)  # the game's GameBook counts it
 
 
 def _has_emulator(prl: PlannerGuidedWrapper) -> bool:

@@ -108,7 +108,7 @@ class FastDownwardPlanner(Planner):
             work = Path(folder)
             problem_file = work / "problem.pddl"
             problem_file.write_text(problem_text(task, state), encoding="utf-8")
-            plan_file = work / "plan"  # not a contract key: a file name
+            plan_file = work / "plan"
             args = [
                 *self.command,
                 "--plan-file",

@@ -32,7 +32,7 @@ from sb3_prl.planning.errors import UnsolvableError
 from sb3_prl.planning.layouts import LayoutTasks
 from sb3_prl.planning.plan import GroundAction, State
 from sb3_prl.planning.task import GroundedTask
-from sb3_prl.planning.tracker import PlanStatus, PlanTracker
+from sb3_prl.planning.tracker import PlanStatus, PlanTracker, TrackerState
 
 SubgoalFn = Callable[[GroundAction, State], "Subgoal | tuple[Iterable[str], Iterable[str]]"]
 
@@ -116,6 +116,21 @@ class PlanNames(list[str]):
         return self
 
 
+@dataclass(frozen=True)
+class SourceState:
+    """A :class:`SubgoalSource` mid-game (:meth:`SubgoalSource.get_state`): the task and
+    its tracker (a layout's), where the plan is, and the attempt in progress."""
+
+    task: GroundedTask
+    tracker: PlanTracker
+    plan: TrackerState
+    state: State
+    start_state: State
+    subgoal: Subgoal
+    plan_names: tuple[str, ...]
+    steps: int
+
+
 class SubgoalSource:
     """The task, its plan and the attempt at the plan's next step.
 
@@ -173,6 +188,30 @@ class SubgoalSource:
     def groundings(self) -> int:
         """Layout tasks grounded so far (the misses of the layout cache)."""
         return self.layouts.groundings
+
+    def get_state(self) -> SourceState:
+        """The task, the plan and the attempt, to continue from later (the protocol of
+        :class:`~sb3_prl.core.snapshots.Snapshottable`); the layout cache and the counters
+        are not part of it."""
+        return SourceState(
+            self.task,
+            self.tracker,
+            self.tracker.get_state(),
+            self.state,
+            self.start_state,
+            self.subgoal,
+            tuple(self.plan_names),
+            self.steps,
+        )
+
+    def set_state(self, state: SourceState) -> None:
+        """Continue from a state of :meth:`get_state`."""
+        self.task, self.tracker = state.task, state.tracker
+        self.tracker.set_state(state.plan)
+        self.state, self.start_state = state.state, state.start_state
+        self.subgoal = state.subgoal
+        self.plan_names = PlanNames(state.plan_names)
+        self.steps = state.steps
 
     def load_layout(self, problem: str | Path) -> None:
         """Plan on a layout's task from now on (its problem text, or a path to it)."""

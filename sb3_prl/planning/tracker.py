@@ -8,6 +8,7 @@ only searches when the state has never been planned from.
 from __future__ import annotations
 
 from collections import OrderedDict
+from dataclasses import dataclass
 from enum import Enum
 
 from sb3_prl.planning.base import Planner
@@ -27,6 +28,15 @@ class PlanStatus(str, Enum):
 
     def __str__(self) -> str:
         return self.value
+
+
+@dataclass(frozen=True)
+class TrackerState:
+    """Where a :class:`PlanTracker` is in its plan (:meth:`PlanTracker.get_state`)."""
+
+    plan: Plan | None
+    index: int
+    status: PlanStatus
 
 
 class PlanTracker:
@@ -55,6 +65,15 @@ class PlanTracker:
         """Forget the current plan (not the cache): the next update plans afresh."""
         self.plan = None
         self.index = 0
+
+    def get_state(self) -> TrackerState:
+        """The plan and the place in it, to continue from later (the cache and the
+        counters are not part of it: they keep counting across a restore)."""
+        return TrackerState(self.plan, self.index, self.status)
+
+    def set_state(self, state: TrackerState) -> None:
+        """Continue from a state of :meth:`get_state`."""
+        self.plan, self.index, self.status = state.plan, state.index, state.status
 
     @property
     def next_action(self) -> GroundAction | None:

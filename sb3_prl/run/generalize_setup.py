@@ -34,7 +34,7 @@ DOORKEY_DQN: dict[str, Any] = {
 GAMMAS: dict[str, float | None] = {"prl-dqn": 0.95, "hdqn": 0.95, "dqn": 0.99, "random": None}
 
 
-RECORD_OBSERVATION: Final = "observation"  # not a contract key: a record's field
+RECORD_OBSERVATION: Final = "observation"
 """The field of a record that names the observation its methods saw."""
 
 

@@ -208,14 +208,13 @@ class HDQN(PRLDQN):
             mode=self.meta,
             mask_subgoals=self.mask_subgoals,
             net_arch=self.meta_net_arch,
+            n_envs=self.n_envs,
             **settings,
         )
         # Its clock is the controller's: a loaded model goes on with the ε it had reached
         # and the phase of its target updates.
-        meta = self.meta_controller
-        meta.exploration_rate = meta.exploration_schedule(self._current_progress_remaining)
-        meta._n_calls = self._n_calls
-        self.meta_policy = meta.policy  # saved beside the controller's policy
+        self.meta_controller.continue_from(self._n_calls, self._current_progress_remaining)
+        self.meta_policy = self.meta_controller.policy  # saved beside the controller's policy
 
     def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
         """A new env, checked as at construction; pending meta transitions are dropped."""
@@ -299,7 +298,7 @@ class HDQN(PRLDQN):
 
     def _on_step(self) -> None:
         super()._on_step()  # the controller's target network, its ε logged
-        self.meta_controller.step(self._current_progress_remaining, self.n_envs, self.logger)
+        self.meta_controller.step(self._current_progress_remaining, self.logger)
 
     # ------------------------------------------------------------------ training
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:

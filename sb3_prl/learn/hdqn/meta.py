@@ -82,6 +82,7 @@ class MetaDQN(DQN):
         ``"planner"`` (among the planner's candidates).
     :param mask_subgoals: in ``"learned"`` mode, only subgoals whose preconditions hold.
     :param net_arch: hidden layers of the meta Q-network.
+    :param n_envs: envs HDQN steps at once: ``target_update_interval`` counts env steps.
     :param kwargs: SB3 :class:`~stable_baselines3.dqn.DQN` arguments (``learning_rate``,
         ``buffer_size``, ``batch_size``, ``gamma``, ``target_update_interval``, the
         ``exploration_*`` of the meta ε, ...), without env, policy or replay buffer.
@@ -98,6 +99,7 @@ class MetaDQN(DQN):
         mode: str,
         mask_subgoals: bool,
         net_arch: list[int],
+        n_envs: int = 1,
         **kwargs: Any,
     ) -> None:
         super().__init__(
@@ -114,8 +116,10 @@ class MetaDQN(DQN):
         self.mask_subgoals = mask_subgoals
         self.observation_space = meta_space(goal_space, len(subgoal_names))
         self.action_space = spaces.Discrete(len(subgoal_names))
-        self.n_envs = 1  # of the replay buffer; step() takes HDQN's, for the target clock
+        self.n_envs = 1  # the replay buffer takes one env's transitions at a time
         self._setup_model()
+        # HDQN's envs, set once: target_update_interval counts the steps of all of them.
+        self.n_envs = n_envs
         self.exploration_rate = self.exploration_initial_eps
         self.set_logger(Logger(folder=None, output_formats=[]))
         self.open_transitions(0)
@@ -305,15 +309,20 @@ class MetaDQN(DQN):
         )
 
     # ------------------------------------------------------------------ learning
-    def step(self, progress_remaining: float, n_envs: int, logger: Logger) -> None:
+    def continue_from(self, n_calls: int, progress_remaining: float) -> None:
+        """Take up HDQN's clock (a loaded model goes on with the ε it had reached and the
+        phase of its target updates): ``n_calls`` steps of HDQN's VecEnv so far."""
+        self._n_calls = n_calls
+        self._current_progress_remaining = progress_remaining
+        self.exploration_rate = self.exploration_schedule(progress_remaining)
+
+    def step(self, progress_remaining: float, logger: Logger) -> None:
         """SB3's per-step update (target network, ε), after each step of HDQN's VecEnv.
 
         :param progress_remaining: HDQN's progress, from 1 to 0, that anneals the meta ε.
-        :param n_envs: envs HDQN steps at once: ``target_update_interval`` counts env steps.
         :param logger: HDQN's logger.
         """
         self._current_progress_remaining = progress_remaining
-        self.n_envs = n_envs
         self._on_step()
         self._report(logger)
 
