@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
@@ -294,7 +295,7 @@ def test_train_on_a_users_plain_registered_env_with_gym_packages(tmp_path: Path)
         cwd=tmp_path,
     )
     assert result.returncode == 0, result.stderr[-2000:]
-    assert "dqn.yml has no entry for MyGrid-PRL-v0: dqn runs with SB3's default" in result.stdout
+    assert "note:" not in result.stdout  # --hyperparams chose the buffer: nothing to warn of
     run = tmp_path / "runs" / "dqn-MyGrid-PRL-v0-seed0"
     config = yaml.safe_load((run / "config.yml").read_text())
     assert config["gym_packages"] == ["mygrid"] and config["hyperparams"] == {"buffer_size": 1000}
@@ -322,6 +323,81 @@ def test_zoo_configs_are_the_one_source_of_hyperparameters(tmp_path: Path) -> No
     # The example takes them from there too, instead of a copy.
     example = (EXAMPLES / "train_keydoor.py").read_text()
     assert 'zoo_hyperparams("sb3_prl/KeyDoor-PRL-v0"' in example and "gamma=" not in example
+
+
+@pytest.fixture
+def env_without_entry() -> Iterator[str]:
+    """A user's own id: the key-door env under a name no zoo_configs file has an entry for."""
+    import gymnasium as gym
+
+    env_id = "MyOwnGrid-PRL-v0"
+    gym.register(env_id, entry_point="sb3_prl.envs.keydoor:make_keydoor_prl_env")
+    yield env_id
+    del gym.registry[env_id]
+
+
+@pytest.mark.parametrize(
+    "given",
+    [[], ["--hyperparams", '{"buffer_size": 1000}'], ["--conf", "mine.yml"]],
+    ids=["sb3-defaults", "hyperparams", "conf"],
+)
+def test_a_run_on_sb3s_defaults_says_once_what_its_replay_buffer_will_take(
+    given: list[str],
+    env_without_entry: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("mine.yml").write_text(f"{env_without_entry}:\n  buffer_size: 1000\n")
+    args = ["train", "--env", env_without_entry, "--steps", "100", "--eval-games", "1"]
+    assert main([*args, "--checkpoint-freq", "0", "--no-progress", *given]) == 0
+    notes = [line for line in capsys.readouterr().out.splitlines() if line.startswith("note:")]
+    if given:  # the user chose the hyperparameters: nothing to warn of
+        assert notes == []
+        return
+    # SB3's 1,000,000 steps of the key-door's observation and next one (92 float32 each)
+    (note,) = notes
+    assert f"dqn.yml has no entry for {env_without_entry}" in note
+    assert "whose replay buffer of 1,000,000 steps takes about 756 MB in memory" in note
+    assert "--conf FILE" in note and "--hyperparams" in note
+
+
+def test_a_conf_entry_replaces_the_shipped_one_whole(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    conf = tmp_path / "mine.yml"  # the base key-door env, with no env_wrapper
+    conf.write_text("sb3_prl/KeyDoor-v0:\n  policy: MlpPolicy\n  buffer_size: 1000\n")
+    args = ["train", "--env", "sb3_prl/KeyDoor-v0", "--conf", str(conf), "--steps", "100"]
+    args += ["--eval-games", "1", "--checkpoint-freq", "0", "--no-progress"]
+    assert main([*args, "--runs-dir", str(tmp_path), "--name", "mine"]) == 0
+    saved = yaml.safe_load((tmp_path / "mine" / "config.yml").read_text())
+    assert saved["env_wrapper"] is None  # not dqn.yml's PlannerGuidedWrapper
+    assert "note:" not in capsys.readouterr().out
+
+
+def test_train_help_states_its_defaults(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv("COLUMNS", "200")  # argparse wraps at hyphens too: one line each
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    helps: dict[str, str] = {}
+    for line in capsys.readouterr().out.splitlines():
+        if line.startswith("  -"):  # an option's first line; the next ones are indented more
+            option = line.split()[0].rstrip(",")
+            helps[option] = line
+        elif line.startswith("    ") and helps:
+            helps[option] += " " + line.strip()
+    said = {
+        "--env": "(default: sb3_prl/KeyDoor-PRL-v0)",
+        "--seed": "default 0",
+        "--runs-dir": "default: runs",
+        "--eval-games": "(default 50)",
+        "--checkpoint-freq": "(default: every --checkpoint-minutes)",
+    }
+    for option, default in said.items():
+        assert default in " ".join(helps[option].split()), helps[option]
 
 
 def test_defaults_the_help_states_and_one_torch_thread(run_dir: Path) -> None:

@@ -15,7 +15,11 @@ from sb3_prl.run.cli import main
 
 
 def _one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
-    err = capsys.readouterr().err.strip()
+    return _one_line(capsys.readouterr().err)
+
+
+def _one_line(err: str) -> str:
+    err = err.strip()
     assert len(err.splitlines()) == 1, err
     return err
 
@@ -97,3 +101,39 @@ def test_a_conf_without_an_entry_for_the_env_is_refused(
     assert main(["train", "--runs-dir", str(tmp_path / "runs"), "--conf", str(conf)]) == 2
     assert f"{conf}: no entry for sb3_prl/KeyDoor-PRL-v0" in _one_line_error(capsys)
     assert not (tmp_path / "runs").exists()
+
+
+def test_an_unknown_env_id_is_refused_before_any_note(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["train", "--env", "NoSuchGrid-v0", "--runs-dir", str(tmp_path)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""  # no "dqn.yml has no entry" in front of the error
+    assert "Environment `NoSuchGrid` doesn't exist" in _one_line(captured.err)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_env_id_without_its_namespace_is_given_the_registered_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["train", "--env", "KeyDoor-PRL-v0", "--runs-dir", str(tmp_path)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    err = _one_line(captured.err)
+    assert "KeyDoor-PRL-v0 is not registered: did you mean sb3_prl/KeyDoor-PRL-v0?" in err
+    assert "--gym-packages" not in err  # it is registered: no module is missing
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_env_kwarg_of_the_wrong_type_is_named_with_the_env_it_broke(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["train", "--runs-dir", str(tmp_path), "--steps", "200", "--no-progress"]
+    assert main([*args, "--env-kwargs", '{"size": "seven"}']) == 2
+    err = _one_line_error(capsys)
+    assert err.startswith(
+        "sb3-prl train: error: --env-kwargs {'size': 'seven'}: sb3_prl/KeyDoor-PRL-v0 "
+        "could not be built: '<=' not supported between instances of 'int' and 'str'"
+    ), err
+    assert "monitor_file" not in err and "was raised from" not in err  # not ours to show
+    assert list(tmp_path.iterdir()) == []

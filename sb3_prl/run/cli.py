@@ -213,7 +213,12 @@ def _set_threads(threads: int) -> None:
 
 def _train(args: argparse.Namespace) -> int:
     from sb3_prl.run.config import TrainConfig, apply_zoo_defaults, load_config, zoo_steps
-    from sb3_prl.run.envs import factory_keywords, import_gym_packages
+    from sb3_prl.run.envs import (
+        EnvBuildError,
+        check_env_id,
+        factory_keywords,
+        import_gym_packages,
+    )
     from sb3_prl.run.training import train
 
     _set_threads(args.threads)
@@ -224,6 +229,8 @@ def _train(args: argparse.Namespace) -> int:
         result = train(config, progress_bar=not args.no_progress, resume=True)
         _report(config, result)
         return 0
+    import_gym_packages(list(args.gym_packages))
+    check_env_id(args.env)  # a typo is said first, not after notes on its hyperparameters
     config = TrainConfig(
         env_id=args.env,
         algo=args.algo,
@@ -240,15 +247,21 @@ def _train(args: argparse.Namespace) -> int:
         tensorboard_log=args.tensorboard_log,
         gym_packages=list(args.gym_packages),
     )
-    note = apply_zoo_defaults(config, args.conf)
-    if note:
-        print(note)
-    import_gym_packages(list(args.gym_packages))
+    apply_zoo_defaults(config, args.conf)  # with no entry, train's note says what that costs
     if "check_finite" in (factory_keywords(config.env_id) or ()):
         # A NaN from the env is named where it appears, not found as a NaN loss later.
         config.env_kwargs.setdefault("check_finite", True)
     config.hyperparams = {**(config.hyperparams or {}), **args.hyperparams}
-    result = train(config, progress_bar=not args.no_progress, force=args.force)
+    try:
+        result = train(
+            config, progress_bar=not args.no_progress, force=args.force, zoo_defaults=False
+        )
+    except EnvBuildError as error:
+        if not args.env_kwargs:
+            raise
+        raise ConfigError(
+            f"--env-kwargs {args.env_kwargs}: {error.env_id} could not be built: {error.detail}"
+        ) from error
     _report(config, result)
     return 0
 

@@ -234,6 +234,16 @@ def folder_pddl(folder: Path) -> tuple[str, str]:
     return found[0], found[1]
 
 
+class EnvBuildError(ConfigError):
+    """An env factory refused its kwargs' values (a TypeError or ValueError): ``detail``
+    is its own message, without gymnasium's echo of every kwarg (``monitor_file`` too)."""
+
+    def __init__(self, env_id: str, kwargs: Mapping[str, Any], detail: str) -> None:
+        super().__init__(f"{env_id} could not be built with env_kwargs {dict(kwargs)}: {detail}")
+        self.env_id = env_id
+        self.detail = detail
+
+
 def _make(env_id: str, kwargs: dict[str, Any]) -> gym.Env:
     """``gym.make``, an env factory's refusal of the kwargs turned into a ConfigError."""
     try:
@@ -249,7 +259,33 @@ def _make(env_id: str, kwargs: dict[str, Any]) -> gym.Env:
             if message is not None:
                 raise ConfigError(f"env_kwargs: {message}") from error
             raise ConfigError(f"env_kwargs: {env_id} takes no {culprit[1]!r}") from error
-        raise ConfigError(f"{env_id} refuses its env_kwargs: {error}") from error
+        # gymnasium re-raises a factory's TypeError with all the kwargs appended: the
+        # factory's own message is its cause.
+        own = error.__cause__ if "raised from the environment creator" in str(error) else None
+        shown = {key: value for key, value in kwargs.items() if key != "monitor_file"}
+        raise EnvBuildError(env_id, shown, str(own or error)) from error
+
+
+def check_env_id(env_id: str) -> None:
+    """Refuse an id gymnasium has not registered before anything is read or made, naming
+    the registered id it likely means: the same name in a namespace (``KeyDoor-PRL-v0``
+    is ``sb3_prl/KeyDoor-PRL-v0``), which gymnasium's own message does not suggest.
+
+    :raises ConfigError: when a registered id has that name in another namespace.
+    :raises gymnasium.error.Error: gymnasium's own refusal otherwise.
+    """
+    if ":" in env_id:  # module:Env-v0: gym.make imports the module first
+        return
+    try:
+        gym.spec(env_id)
+    except gym.error.Error as error:
+        name = env_id.rpartition("/")[2]
+        meant = sorted(key for key in gym.registry if key.rpartition("/")[2] == name)
+        if meant:
+            raise ConfigError(
+                f"{env_id} is not registered: did you mean {' or '.join(meant)}?"
+            ) from error
+        raise
 
 
 def factory_keywords(env_id: str) -> set[str] | None:

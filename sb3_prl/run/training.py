@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import CallbackList
@@ -62,6 +63,7 @@ from sb3_prl.run.run_folder import (
     stop_with_checkpoint,
 )
 from sb3_prl.run.safe_load import TRUSTED
+from sb3_prl.run.zoo_files import zoo_entry
 
 __all__ = [
     "ALGOS",
@@ -157,8 +159,16 @@ def train(
     verbose: int = 0,
     resume: bool = False,
     force: bool = False,
+    zoo_defaults: bool = True,
 ) -> TrainResult:
     """Train, evaluate and save one run; returns where it went and what it scored.
+
+    With ``zoo_defaults``, the config is first filled from its env's entry in
+    ``zoo_configs/<algo>.yml`` (:func:`~sb3_prl.run.config.apply_zoo_defaults`); pass
+    False when the caller filled it already, from a file of its own (``sb3-prl train
+    --conf``), whose entry replaces the shipped one whole. A run on SB3's default
+    hyperparameters (no entry, none given) is told, in one line, what its replay buffer
+    will take.
 
     A folder that already holds a run is refused (``force`` overwrites it). If the run
     fails before learning starts (a bad env id, a bad hyperparameter), nothing of it is
@@ -176,11 +186,16 @@ def train(
     if config.keep_checkpoints < 1:
         raise ConfigError(f"keep_checkpoints must be at least 1, got {config.keep_checkpoints}")
     with run_lock(Path(config.runs_dir) / config.run_name()):
-        return _train_locked(config, progress_bar, verbose, resume, force)
+        return _train_locked(config, progress_bar, verbose, resume, force, zoo_defaults)
 
 
 def _train_locked(
-    config: TrainConfig, progress_bar: bool, verbose: int, resume: bool, force: bool
+    config: TrainConfig,
+    progress_bar: bool,
+    verbose: int,
+    resume: bool,
+    force: bool,
+    zoo_defaults: bool,
 ) -> TrainResult:
     """:func:`train`, while its lock is held: from before config.yml to results.json."""
     run_dir = Path(config.runs_dir) / config.run_name()
@@ -200,9 +215,8 @@ def _train_locked(
             raise FileNotFoundError(
                 f"no checkpoint (model + replay buffer) in {run_dir}/checkpoints"
             )
-        note = None if resume else apply_zoo_defaults(config)
-        if note:
-            print(note)
+        if zoo_defaults and not resume:
+            apply_zoo_defaults(config)  # its note is _sb3_defaults_note's, once the buffer is made
         run_dir.mkdir(parents=True, exist_ok=True)
         # A resumed run logs its games to a monitor CSV of its own, named by the step it
         # starts at: known once a checkpoint has loaded (the newest may be unreadable).
@@ -222,6 +236,8 @@ def _train_locked(
                 verbose=verbose,
                 tensorboard_log=config.tensorboard_log,
             )
+            if not config.hyperparams:
+                print(_sb3_defaults_note(config, model))
             (run_dir / "config.yml").write_text(yaml.safe_dump(asdict(config), sort_keys=False))
         # The header names the env id: a factory's Monitor is made before gym.make's spec.
         restart_monitor_log(env, run_dir / f"train-from-{start_step}", config.env_id)
@@ -274,6 +290,47 @@ def _train_locked(
     (run_dir / "results.json").write_text(json.dumps(results, indent=2))
     plot_learning_curve(run_dir, run_dir / "learning_curve.png")
     return TrainResult(run_dir, model, evaluation, wall_s)
+
+
+def _sb3_defaults_note(config: TrainConfig, model: BaseAlgorithm) -> str:
+    """The one line for a run on SB3's default hyperparameters: what its replay buffer
+    takes, and how to choose them. SB3's 1,000,000 steps of the key-door's observations
+    are 756 MB, in memory and in every checkpoint (a user's first run made two of 844 MB)."""
+    entry, path = zoo_entry(config.env_id, config.algo)
+    reason = (
+        f"{path.name} has no entry for {config.env_id}"
+        if entry is None
+        else f"no hyperparameters were given for {config.env_id}"
+    )
+    note = f"note: {reason}: {config.algo} runs with SB3's default hyperparameters"
+    buffer = getattr(model, "replay_buffer", None)
+    if buffer is not None:
+        checkpointed = config.checkpoint_freq != 0 and (
+            config.checkpoint_freq is not None or config.checkpoint_minutes > 0
+        )
+        where = "in memory and in each checkpoint" if checkpointed else "in memory"
+        note += (
+            f", whose replay buffer of {buffer.buffer_size:,} steps takes about "
+            f"{_size(_array_bytes(vars(buffer)))} {where}"
+        )
+    return (
+        f"{note}; write an entry for it in a YAML of rl-zoo's format and pass --conf FILE, "
+        """or pass --hyperparams '{"buffer_size": 50000, ...}'"""
+    )
+
+
+def _array_bytes(values: Any) -> int:
+    """Bytes of the numpy arrays among ``values`` (a buffer's attributes, a Dict
+    observation's arrays): what the buffer holds, and what its pickle writes."""
+    if isinstance(values, np.ndarray):
+        return int(values.nbytes)
+    if isinstance(values, dict):
+        return sum(_array_bytes(value) for value in values.values())
+    return 0
+
+
+def _size(n_bytes: int) -> str:
+    return f"{n_bytes / 1e9:.1f} GB" if n_bytes >= 1e9 else f"{n_bytes / 1e6:,.0f} MB"
 
 
 def plot_learning_curve(run_dir: Path, out: Path, window: int = 20) -> None:
