@@ -154,7 +154,7 @@ def test_evaluate_a_bare_zip_without_env_says_to_pass_env(run_dir: Path, tmp_pat
 
 
 def test_zoo_yaml_is_read_safely(tmp_path: Path, run_dir: Path) -> None:
-    from sb3_prl.run.zoo import read_yaml
+    from sb3_prl.run.zoo_files import read_yaml
 
     zoo = zoo_folder(tmp_path, run_dir / "model.zip")
     args = read_yaml(zoo / "sb3_prl-KeyDoor-v0" / "args.yml")

@@ -41,14 +41,12 @@ def test_the_rate_decays_to_its_floor_then_stays_and_a_saved_model_keeps_it(
 
 def test_rl_zoos_constant_schedule_decays_the_same() -> None:
     """rl-zoo turns a config's ``learning_rate: 2.0e-4`` into ``ConstantSchedule(2e-4)``
-    before the algorithm sees it: its own preprocessing, then sb3-prl's zoo class."""
+    before the algorithm sees it: its own preprocessing, then PRLDQN (``prl_dqn``)."""
     from rl_zoo3.exp_manager import ExperimentManager
-
-    from sb3_prl.run.sweeps import ZooPRLDQN
 
     hyperparams = ExperimentManager._preprocess_schedules({"learning_rate": 2e-4})
     assert isinstance(hyperparams["learning_rate"], ConstantSchedule)
-    model = ZooPRLDQN(
+    model = PRLDQN(
         "MultiInputPolicy", make_keydoor_prl_env(), learning_rate_decay=DECAY, **hyperparams
     )
     assert _rates(model) == pytest.approx([2e-4, 1.5e-4, 1e-4, 1e-4])

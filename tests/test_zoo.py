@@ -98,8 +98,8 @@ def _last_table(stdout: str) -> dict[str, float]:
 def test_sb3s_success_rate_counts_games_and_game_metrics_count_them() -> None:
     from stable_baselines3 import DQN
 
+    from sb3_prl.run.game_metrics import GameMetricsCallback
     from sb3_prl.run.training import KEYDOOR_DQN, TrainConfig, make_env
-    from sb3_prl.run.zoo import GameMetricsCallback
 
     env = make_env(TrainConfig())  # sb3-prl train's env: GameStatistics outside the wrapper
     model = DQN("MultiInputPolicy", env, seed=0, **{**KEYDOOR_DQN, "learning_starts": 100})
@@ -131,12 +131,12 @@ def test_prl_options_reach_the_training_and_the_evaluation_envs() -> None:
     from stable_baselines3.common.env_util import make_vec_env
 
     from sb3_prl.core.wrapper import find_prl_wrapper
-    from sb3_prl.run.zoo import ZooPRLDQN
+    from sb3_prl.learn import PRLDQN
 
     options = {"max_subgoal_steps": 7, "intrinsic_reward": 2.5, "deviation_penalty": 0.3}
     train_env = make_vec_env("sb3_prl/KeyDoor-PRL-v0")
     eval_env = make_vec_env("sb3_prl/KeyDoor-PRL-v0")
-    model = ZooPRLDQN("MultiInputPolicy", train_env, prl_options=options, learning_starts=10)
+    model = PRLDQN("MultiInputPolicy", train_env, prl_options=options, learning_starts=10)
     model.learn(20, callback=[EvalCallback(eval_env, eval_freq=10_000)])
     for env in (train_env, eval_env):
         prl = find_prl_wrapper(env.envs[0])
@@ -153,7 +153,7 @@ def test_two_optuna_workers_fill_one_study_with_prl_options(tmp_path: Path) -> N
     """rl-zoo's own -optimize, two processes, one journal storage (as on one machine)."""
     import optuna
 
-    from sb3_prl.run.zoo import convert_prl_dqn_params
+    from sb3_prl.run.sweeps import convert_prl_dqn_params
 
     storage = tmp_path / "study.log"
     command = ["sb3-prl", "zoo", "train", "--algo", "prl_dqn", "--env", "sb3_prl/KeyDoor-v0"]

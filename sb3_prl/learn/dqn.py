@@ -7,26 +7,56 @@ the desired goal in ``predict`` and annealed by the attempts that the info buffe
 sees end); its max-over-target bootstrap becomes Double DQN's
 (`van Hasselt et al. 2016 <https://arxiv.org/abs/1509.06461>`_); and its constant
 learning rate decays to a floor. Everything else (buffers, save/load, callbacks,
-the target update) is SB3's own, called the way SB3 calls it.
+the target update) is SB3's own, called the way SB3 calls it. The PRL wrapper's own
+options may be hyperparameters too (``prl_options``), as rl-zoo's sweeps sample them.
 """
 
 from __future__ import annotations
 
 import inspect
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3 import DQN
 from stable_baselines3.common.preprocessing import is_image_space
+from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.utils import ConstantSchedule, LinearSchedule
 from torch.nn import functional as F
 
 from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import SubgoalOutcome, attempt_outcome
+from sb3_prl.common.errors import ConfigError
+from sb3_prl.core.wrapper import PlannerGuidedWrapper, find_prl_wrapper
 from sb3_prl.learn.exploration import SubgoalExploration
+
+PRL_OPTIONS = tuple(inspect.signature(PlannerGuidedWrapper.configure).parameters)[1:]
+"""The PRL wrapper's options that may be hyperparameters: ``configure``'s keywords."""
+SelfPRLDQN = TypeVar("SelfPRLDQN", bound="PRLDQN")
+
+
+def configure_prl(env: Any, options: Mapping[str, Any]) -> None:
+    """Set PRL options on the PlannerGuidedWrapper of every env of a VecEnv (or of one env).
+
+    :raises ConfigError: for an unknown option, or an env without a PRL wrapper.
+    """
+    unknown = sorted(set(options) - set(PRL_OPTIONS))
+    if unknown:
+        raise ConfigError(f"unknown PRL options {unknown}; known: {sorted(PRL_OPTIONS)}")
+    if not options:
+        return
+    while hasattr(env, "venv"):  # VecEnv wrappers (VecTransposeImage, ...)
+        env = env.venv
+    if not hasattr(env, "envs") and hasattr(env, "env_method"):  # SubprocVecEnv
+        env.env_method("configure", **options)
+        return
+    for sub in getattr(env, "envs", [env]):
+        prl = find_prl_wrapper(sub)
+        if prl is None:
+            raise ConfigError(f"prl_options need a PlannerGuidedWrapper in the env, got {sub}")
+        prl.configure(**options)
 
 
 class PRLDQN(DQN):
@@ -50,6 +80,10 @@ class PRLDQN(DQN):
         stays at F, as SB3's ``LinearSchedule`` does. A config's way to a schedule that
         rl-zoo can read too (rl-zoo reads a learning rate as a number or ``lin_X`` only):
         a rate high while the agent first learns, lower once it must keep what it knows.
+    :param prl_options: the PRL wrapper's options as hyperparameters (:data:`PRL_OPTIONS`,
+        see :meth:`PlannerGuidedWrapper.configure`): rl-zoo passes what a sweep samples to
+        the algorithm, not to the env, so they are set here on the training env and, at
+        ``learn``, on the env of any ``EvalCallback`` (where rl-zoo's trials score games).
     :param kwargs: :class:`stable_baselines3.DQN`'s arguments.
     """
 
@@ -59,9 +93,11 @@ class PRLDQN(DQN):
         subgoal_exploration: SubgoalExploration | dict[str, Any] | None = None,
         double_q: bool = False,
         learning_rate_decay: Mapping[str, float] | None = None,
+        prl_options: Mapping[str, Any] | None = None,
         **kwargs: Any,
     ) -> None:
         self.double_q = double_q
+        self.prl_options = dict(prl_options or {})
         self.learning_rate_decay = dict(learning_rate_decay or {}) or None
         if self.learning_rate_decay is not None:
             if len(args) > 2:  # DQN(policy, env, learning_rate, ...)
@@ -79,6 +115,31 @@ class PRLDQN(DQN):
                     "subgoal_exploration needs Dict observations with a 'desired_goal' "
                     f"(a PRL-wrapped env), got {space}"
                 )
+        if self.env is not None:
+            configure_prl(self.env, self.prl_options)
+
+    def learn(
+        self: SelfPRLDQN,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "DQN",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfPRLDQN:
+        """DQN's ``learn``, with ``prl_options`` set on every ``EvalCallback``'s env first."""
+        pending: list[Any] = [callback]
+        while self.prl_options and pending:
+            item = pending.pop()
+            if isinstance(item, (list, tuple)):
+                pending.extend(item)
+            elif item is not None:
+                pending.extend(getattr(item, "callbacks", []))
+                if getattr(item, "eval_env", None) is not None:
+                    configure_prl(item.eval_env, self.prl_options)
+        return super().learn(
+            total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar
+        )
 
     def predict(
         self,

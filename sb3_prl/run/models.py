@@ -59,9 +59,9 @@ def algo_class(name: str) -> type[BaseAlgorithm]:
 
         ALGOS["hdqn"] = HDQN
     if name not in ALGOS and name == "prl_dqn":
-        from sb3_prl.run.sweeps import ZooPRLDQN
+        from sb3_prl.learn.dqn import PRLDQN
 
-        ALGOS["prl_dqn"] = ZooPRLDQN
+        ALGOS["prl_dqn"] = PRLDQN
     if name not in ALGOS:
         raise ConfigError(
             f"unknown algo {name!r}; choose from {sorted({*ALGOS, 'hdqn', 'prl_dqn'})}"

@@ -1,87 +1,16 @@
-"""rl-zoo sweeps over PRL's own options: :class:`ZooPRLDQN`, its sampler and its converter.
+"""rl-zoo sweeps over PRL's own options: ``prl_dqn``'s sampler and its converter.
 
 rl-zoo's convention for an algorithm of its own is an entry in ``rl_zoo3.ALGOS``, a
 sampler in ``HYPERPARAMS_SAMPLER`` and a converter in ``HYPERPARAMS_CONVERTER`` (rl-zoo's
 ``hyperparams_opt.py``; :func:`sb3_prl.run.zoo.register_algos` puts these there).
-``prl_dqn`` is :class:`~sb3_prl.learn.dqn.PRLDQN` with the PRL wrapper's options as
-hyperparameters, so Optuna samples them next to DQN's own.
+``prl_dqn`` is :class:`~sb3_prl.learn.dqn.PRLDQN`, whose ``prl_options`` take the PRL
+wrapper's options as hyperparameters, so Optuna samples them next to DQN's own.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from typing import Any
-
-from stable_baselines3.common.type_aliases import MaybeCallback
-
-from sb3_prl.common.errors import ConfigError
-from sb3_prl.core.wrapper import find_prl_wrapper
-from sb3_prl.learn.dqn import PRLDQN
-
-# PRL options a sweep may set: the keywords of PlannerGuidedWrapper.configure.
-PRL_OPTIONS = ("max_subgoal_steps", "intrinsic_reward", "deviation_penalty", "step_penalty")
-
-
-def configure_prl(env: Any, options: Mapping[str, Any]) -> None:
-    """Set PRL options on the PlannerGuidedWrapper of every env of a VecEnv (or of one env)."""
-    unknown = sorted(set(options) - set(PRL_OPTIONS))
-    if unknown:
-        raise ConfigError(f"unknown PRL options {unknown}; known: {sorted(PRL_OPTIONS)}")
-    if not options:
-        return
-    while hasattr(env, "venv"):  # VecEnv wrappers (VecTransposeImage, ...)
-        env = env.venv
-    if not hasattr(env, "envs") and hasattr(env, "env_method"):  # SubprocVecEnv
-        env.env_method("configure", **options)
-        return
-    for sub in getattr(env, "envs", [env]):
-        prl = find_prl_wrapper(sub)
-        if prl is None:
-            raise ConfigError(f"prl_options need a PlannerGuidedWrapper in the env, got {sub}")
-        prl.configure(**options)
-
-
-class ZooPRLDQN(PRLDQN):
-    """:class:`~sb3_prl.learn.dqn.PRLDQN` whose PRL wrapper options are hyperparameters.
-
-    rl-zoo passes sampled hyperparameters to the algorithm, not to the env; this class
-    sets them on the PlannerGuidedWrapper of the training env, and on the evaluation
-    env of any ``EvalCallback`` (rl-zoo's Optuna trials score games there), before
-    learning. Registered in rl-zoo as ``prl_dqn`` (DummyVecEnv only).
-
-    :param prl_options: ``max_subgoal_steps``, ``intrinsic_reward``,
-        ``deviation_penalty``, ``step_penalty`` (see :class:`PlannerGuidedWrapper`).
-    """
-
-    def __init__(
-        self, *args: Any, prl_options: Mapping[str, Any] | None = None, **kwargs: Any
-    ) -> None:
-        self.prl_options = dict(prl_options or {})
-        super().__init__(*args, **kwargs)
-        if self.env is not None:
-            configure_prl(self.env, self.prl_options)
-
-    def learn(
-        self,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int = 4,
-        tb_log_name: str = "DQN",
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> ZooPRLDQN:
-        pending: list[Any] = [callback]
-        while pending:
-            item = pending.pop()
-            if isinstance(item, (list, tuple)):
-                pending.extend(item)
-            elif item is not None:
-                pending.extend(getattr(item, "callbacks", []))
-                if getattr(item, "eval_env", None) is not None:
-                    configure_prl(item.eval_env, self.prl_options)
-        return super().learn(
-            total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar
-        )
 
 
 def sample_prl_dqn_params(

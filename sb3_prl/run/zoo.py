@@ -2,12 +2,12 @@
 
 :func:`register_algos` adds ``hdqn`` and ``prl_dqn`` to rl-zoo's tables at run time,
 rl-zoo itself unpatched, and :func:`run_zoo` runs ``rl_zoo3.train`` or ``rl_zoo3.enjoy``
-after refusing a misspelt hyperparameter. The rest of the glue has a module each:
+after refusing a misspelt hyperparameter. The rest of the glue has a module each,
+imported from there:
 :mod:`~sb3_prl.run.zoo_files` (rl-zoo's YAML and run folders),
 :mod:`~sb3_prl.run.hyperparams` (their values as constructor arguments),
-:mod:`~sb3_prl.run.game_metrics` (the game count) and :mod:`~sb3_prl.run.sweeps` (``prl_dqn``).
-Their names are importable from here too, as ``sb3_prl.zoo.X`` always was (rl-zoo
-configs name ``sb3_prl.zoo.GameStatistics`` and ``sb3_prl.zoo.GameMetricsCallback``).
+:mod:`~sb3_prl.run.game_metrics` (the game count) and :mod:`~sb3_prl.run.sweeps` (``prl_dqn``'s
+sampler and converter).
 """
 
 from __future__ import annotations
@@ -18,61 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from sb3_prl.common.errors import ConfigError
-from sb3_prl.core.games import GameStatistics
-from sb3_prl.run.envs import apply_env_wrappers, wrapper_specs
-from sb3_prl.run.game_metrics import GameMetricsCallback
-from sb3_prl.run.hyperparams import algo_kwargs, literal, zoo_hyperparams
-from sb3_prl.run.sweeps import (
-    PRL_OPTIONS,
-    ZooPRLDQN,
-    configure_prl,
-    convert_prl_dqn_params,
-    sample_prl_dqn_params,
-)
-from sb3_prl.run.zoo_files import (
-    CONFIG_FILE_OF,
-    MAX_YAML_ALIASES,
-    MAX_YAML_BYTES,
-    VEC_ONLY_KEYS,
-    ZOO_META_KEYS,
-    ZooRun,
-    is_zoo_run,
-    read_yaml,
-    read_zoo_run,
-    split_entry,
-    zoo_configs_root,
-    zoo_entry,
-)
+from sb3_prl.run.sweeps import convert_prl_dqn_params, sample_prl_dqn_params
+from sb3_prl.run.zoo_files import read_yaml, split_entry
 
-__all__ = [
-    "CONFIG_FILE_OF",
-    "MAX_YAML_ALIASES",
-    "MAX_YAML_BYTES",
-    "PRL_OPTIONS",
-    "VEC_ONLY_KEYS",
-    "ZOO_META_KEYS",
-    "GameMetricsCallback",
-    "GameStatistics",
-    "ZooPRLDQN",
-    "ZooRun",
-    "algo_kwargs",
-    "apply_env_wrappers",
-    "check_zoo_conf",
-    "configure_prl",
-    "convert_prl_dqn_params",
-    "is_zoo_run",
-    "literal",
-    "read_yaml",
-    "read_zoo_run",
-    "register_algos",
-    "run_zoo",
-    "sample_prl_dqn_params",
-    "split_entry",
-    "wrapper_specs",
-    "zoo_configs_root",
-    "zoo_entry",
-    "zoo_hyperparams",
-]
+__all__ = ["check_zoo_conf", "register_algos", "run_zoo"]
 
 
 def register_algos() -> None:
@@ -89,13 +38,14 @@ def register_algos() -> None:
     import rl_zoo3.utils
 
     import sb3_prl.learn.buffers  # binds sb3_prl, with the attribute path the entries name
+    from sb3_prl.learn.dqn import PRLDQN
     from sb3_prl.learn.hdqn import HDQN
 
     vars(rl_zoo3.exp_manager).setdefault("sb3_prl", sb3_prl)
 
     for table in (rl_zoo3.utils.ALGOS, rl_zoo3.ALGOS):
         table.setdefault("hdqn", HDQN)
-        table.setdefault("prl_dqn", ZooPRLDQN)
+        table.setdefault("prl_dqn", PRLDQN)
     samplers: Any = rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER
     converters: Any = rl_zoo3.hyperparams_opt.HYPERPARAMS_CONVERTER
     samplers.setdefault("prl_dqn", sample_prl_dqn_params)
