@@ -42,14 +42,14 @@ from sb3_prl.common.contract import Predictor
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.core.wrapper import find_prl_wrapper
 from sb3_prl.envs.minigrid_base import LEFT, RIGHT
-from sb3_prl.run.generalize_methods import train_method
-from sb3_prl.run.generalize_setup import (
+from sb3_prl.run.script_args import parse_args
+from sb3_prl.studies.generalize_methods import train_method
+from sb3_prl.studies.generalize_setup import (
     GeneralizeConfig,
     method_gamma,
     observation_name,
     prl_env,
 )
-from sb3_prl.run.script_args import parse_args
 
 ACTION_NAMES = ("left", "right", "forward", "pickup", "drop", "toggle", "done")
 

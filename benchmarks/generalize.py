@@ -1,6 +1,6 @@
 """Zero-shot generalisation on MiniGrid: train on some layouts, test on unseen and larger ones.
 
-The study is :mod:`sb3_prl.run.generalize` (its docstring says what it measures); this
+The study is :mod:`sb3_prl.studies.generalize` (its docstring says what it measures); this
 script runs it from a source checkout, as ``sb3-prl generalize`` does anywhere::
 
     python benchmarks/generalize.py --steps 100000      # writes benchmarks/results/
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import sys
 
-from sb3_prl.run.generalize import main
+from sb3_prl.studies.generalize import main
 
 if __name__ == "__main__":
     sys.exit(main(prog="python benchmarks/generalize.py"))

@@ -53,11 +53,11 @@ from sb3_prl.envs.minigrid_unlockpickup import make_unlockpickup_prl_env
 from sb3_prl.learn.hdqn import HDQN
 from sb3_prl.planning import GroundedTask, make_planner
 from sb3_prl.planning.domains import domain_files
-from sb3_prl.run import generalize as study
 from sb3_prl.run.cli import main
-from sb3_prl.run.generalize_methods import train_method
-from sb3_prl.run.generalize_records import format_table, write_results
-from sb3_prl.run.generalize_setup import ENV_MAKERS, GeneralizeConfig, parse_seed_range
+from sb3_prl.studies import generalize as study
+from sb3_prl.studies.generalize_methods import train_method
+from sb3_prl.studies.generalize_records import format_table, write_results
+from sb3_prl.studies.generalize_setup import ENV_MAKERS, GeneralizeConfig, parse_seed_range
 
 ROOT = Path(__file__).resolve().parents[1]
 PRL_IDS = [

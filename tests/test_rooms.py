@@ -2,7 +2,7 @@
 
 sb3_prl is grouped into sub-packages, each of which may import only the ones above it:
 
-    common -> planning -> detectors -> core -> learn -> envs -> run
+    common -> planning -> detectors -> core -> learn -> envs -> studies -> run
 
 (``sb3_prl.registration`` imports gymnasium alone, and any room may use it). A room
 reads another's state through its public names (and ``get_state``/``set_state``), never
@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "sb3_prl"
-ROOMS = ["common", "planning", "detectors", "core", "learn", "envs", "run"]
+ROOMS = ["common", "planning", "detectors", "core", "learn", "envs", "studies", "run"]
 
 
 def _imports(path: Path) -> set[str]:

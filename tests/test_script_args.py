@@ -19,7 +19,7 @@ from sb3_prl.run.script_args import build_parser, comma_list, parse_args
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 SCRIPTS = sorted(p.name for p in BENCHMARKS.glob("*.py") if p.name != "generalize.py")
-# generalize.py runs sb3_prl.run.generalize, whose options are the CLI's.
+# generalize.py runs sb3_prl.studies.generalize, whose options are the CLI's.
 
 
 @dataclass

@@ -373,7 +373,7 @@ def _zoo(args: argparse.Namespace) -> int:
 
 
 def _generalize(args: argparse.Namespace) -> int:
-    from sb3_prl.run.generalize import main as generalize
+    from sb3_prl.studies.generalize import main as generalize
 
     return generalize(args.generalize_args, prog="sb3-prl generalize")
 

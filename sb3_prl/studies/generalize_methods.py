@@ -22,7 +22,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from sb3_prl.common.contract import GAME_EPISODE, SubgoalChooser
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.learn.hdqn import HDQN
-from sb3_prl.run.generalize_setup import ENV_MAKERS, GeneralizeConfig, method_gamma
+from sb3_prl.studies.generalize_setup import ENV_MAKERS, GeneralizeConfig, method_gamma
 
 
 class Progress(BaseCallback):

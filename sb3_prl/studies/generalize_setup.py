@@ -3,7 +3,7 @@
 A :class:`GeneralizeConfig` names a family (:data:`FAMILIES`: DoorKey, KeyCorridor,
 UnlockPickup), the variants and layout seeds trained and tested on, the methods, the
 budget and the hyperparameters; :data:`ENV_MAKERS` makes each method's env of a variant.
-The study itself is :mod:`sb3_prl.run.generalize`.
+The study itself is :mod:`sb3_prl.studies.generalize`.
 """
 
 from __future__ import annotations

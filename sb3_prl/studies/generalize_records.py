@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_prl.run.generalize_setup import GAMMAS, RECORD_OBSERVATION, GeneralizeConfig
+from sb3_prl.studies.generalize_setup import GAMMAS, RECORD_OBSERVATION, GeneralizeConfig
 
 
 def write_results(records: list[dict[str, Any]], config: GeneralizeConfig) -> None:

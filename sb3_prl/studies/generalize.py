@@ -19,9 +19,9 @@ same at every distance and on every grid
 size on every grid too, so one network runs on every test set unchanged. Every game is
 played by the package's one game loop, :func:`sb3_prl.core.evaluation.evaluate_games`.
 
-The study's parts: :mod:`~sb3_prl.run.generalize_setup` (config, families, envs),
-:mod:`~sb3_prl.run.generalize_methods` (training and playing a method) and
-:mod:`~sb3_prl.run.generalize_records` (the JSON, table and plot). Run it either way::
+The study's parts: :mod:`~sb3_prl.studies.generalize_setup` (config, families, envs),
+:mod:`~sb3_prl.studies.generalize_methods` (training and playing a method) and
+:mod:`~sb3_prl.studies.generalize_records` (the JSON, table and plot). Run it either way::
 
     sb3-prl generalize --steps 100000                   # writes benchmarks/results/
     python benchmarks/generalize.py --steps 100000      # the same, from a checkout
@@ -36,9 +36,9 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from sb3_prl.run.generalize_methods import Progress, evaluate_method, train_method
-from sb3_prl.run.generalize_records import format_table, write_results
-from sb3_prl.run.generalize_setup import (
+from sb3_prl.studies.generalize_methods import Progress, evaluate_method, train_method
+from sb3_prl.studies.generalize_records import format_table, write_results
+from sb3_prl.studies.generalize_setup import (
     ALL_METHODS,
     FAMILIES,
     RECORD_OBSERVATION,
