@@ -194,8 +194,9 @@ def test_video_records_only_the_first_games_in_a_browser_codec(
         counts[n] = capture.get(cv2.CAP_PROP_FRAME_COUNT)
         fourcc = int(capture.get(cv2.CAP_PROP_FOURCC)).to_bytes(4, "little").decode()
         assert fourcc.lower() in ("avc1", "h264", "vp90", "vp09"), fourcc
-    # the untrained agent plays 100-step games: one game is 100 frames, two are 200
-    assert counts == {1: 100, 2: 200}
+    # the untrained agent plays 100-step games: a game's frames are its reset's and one
+    # after each step, 101, and two games 202
+    assert counts == {1: 101, 2: 202}
 
 
 def test_a_stopped_video_recording_leaves_no_file(run_dir: Path, tmp_path: Path) -> None:
