@@ -17,6 +17,7 @@ from sb3_prl.common.errors import CheckpointWriteError, ConfigError, TrainingSto
 from sb3_prl.planning import GroundedTask, PlanningError, make_planner
 
 DEFAULT_EVAL_GAMES = 50  # train, evaluate and publish (sb3_prl.run.config.DEFAULT_EVAL_GAMES)
+DEFAULT_EVAL_FREQ_GAMES = 10  # sb3_prl.run.config's, as above: the CLI loads no torch to say it
 
 
 def _json_arg(text: str) -> dict:
@@ -105,6 +106,20 @@ def _build_parser() -> argparse.ArgumentParser:
         type=int,
         default=DEFAULT_EVAL_GAMES,
         help=f"greedy games of the final evaluation (default {DEFAULT_EVAL_GAMES})",
+    )
+    train.add_argument(
+        "--eval-freq",
+        type=int,
+        default=0,
+        metavar="STEPS",
+        help="every STEPS agent steps, greedy games on an env of their own, logged as "
+        "eval/* and written to evaluations.csv and the learning curve (default 0: none)",
+    )
+    train.add_argument(
+        "--eval-freq-games",
+        type=int,
+        default=DEFAULT_EVAL_FREQ_GAMES,
+        help=f"games of each --eval-freq evaluation (default {DEFAULT_EVAL_FREQ_GAMES})",
     )
     train.add_argument(
         "--checkpoint-freq",
@@ -239,6 +254,8 @@ def _train(args: argparse.Namespace) -> int:
         seed=args.seed,
         env_kwargs=args.env_kwargs,
         n_eval_games=args.eval_games,
+        eval_freq=args.eval_freq,
+        eval_freq_games=args.eval_freq_games,
         name=args.name,
         runs_dir=args.runs_dir,
         checkpoint_freq=args.checkpoint_freq,

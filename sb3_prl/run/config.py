@@ -20,6 +20,7 @@ from sb3_prl.run.zoo_files import VEC_ONLY_KEYS, read_yaml, split_entry, zoo_ent
 
 DEFAULT_STEPS = 10_000
 DEFAULT_EVAL_GAMES = 50  # train, evaluate and publish alike
+DEFAULT_EVAL_FREQ_GAMES = 10  # each evaluation during training (--eval-freq)
 
 # The key-door entry of zoo_configs/dqn.yml, as constructor arguments (tests, benchmarks).
 KEYDOOR_DQN: dict[str, Any] = zoo_hyperparams("sb3_prl/KeyDoor-PRL-v0", "dqn")
@@ -42,6 +43,11 @@ class TrainConfig:
         280 MB for the Montezuma recipe's). SIGINT or SIGTERM writes one before it stops.
     :param keep_checkpoints: how many of the newest checkpoints stay on disk (each holds
         the replay buffer); the rest are deleted as new ones are written.
+    :param eval_freq: agent steps between greedy evaluations during training (0: none),
+        logged as ``eval/*`` and written to ``evaluations.csv`` (see
+        :mod:`sb3_prl.run.game_eval`).
+    :param eval_freq_games: games of each such evaluation: a few, as they interrupt
+        training, where ``n_eval_games`` is the final evaluation's.
     """
 
     env_id: str = "sb3_prl/KeyDoor-PRL-v0"
@@ -57,6 +63,8 @@ class TrainConfig:
     checkpoint_freq: int | None = None
     checkpoint_minutes: float = 10.0
     keep_checkpoints: int = 2
+    eval_freq: int = 0
+    eval_freq_games: int = DEFAULT_EVAL_FREQ_GAMES
     subgoal_group: str = "schema"
     tensorboard_log: str | None = None
     env_wrapper: Any = None

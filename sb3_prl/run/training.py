@@ -2,7 +2,9 @@
 
 ``runs/<name>/`` gets the model, the config used, the monitor CSV of game episodes,
 checkpoints (model and replay buffer) on an interval, the learning-curve PNG and the
-evaluation. ``sb3-prl train`` is a thin shell over :func:`train`.
+evaluation, and with ``eval_freq`` the greedy evaluations during training
+(``evaluations.csv``, :mod:`~sb3_prl.run.game_eval`). ``sb3-prl train`` is a thin shell
+over :func:`train`.
 
 The run's parts have a module each, and their names are importable from here too, as
 they always were: :mod:`~sb3_prl.run.config` (the config and its zoo defaults),
@@ -44,6 +46,7 @@ from sb3_prl.run.config import (
     zoo_steps,
 )
 from sb3_prl.run.envs import factory_keywords, folder_pddl, import_gym_packages, make_env
+from sb3_prl.run.game_eval import EVALUATIONS_CSV, GameEvalCallback, read_evaluations
 from sb3_prl.run.game_metrics import GameMetricsCallback
 from sb3_prl.run.lock import run_lock
 from sb3_prl.run.models import (
@@ -100,7 +103,7 @@ class TrainResult:
     :param run_dir: the run folder (model.zip, config.yml, results.json, monitor CSVs).
     :param model: the trained model.
     :param evaluation: its greedy evaluation over whole games, as in results.json.
-    :param wall_s: seconds spent in ``learn``.
+    :param wall_s: seconds spent in ``learn`` (with the evaluations of ``eval_freq``).
     """
 
     run_dir: Path
@@ -185,6 +188,11 @@ def train(
     """
     if config.keep_checkpoints < 1:
         raise ConfigError(f"keep_checkpoints must be at least 1, got {config.keep_checkpoints}")
+    if config.eval_freq < 0 or (config.eval_freq and config.eval_freq_games < 1):
+        raise ConfigError(
+            f"eval_freq must be 0 (no evaluations) or more, with eval_freq_games at least 1: "
+            f"got {config.eval_freq} and {config.eval_freq_games}"
+        )
     with run_lock(Path(config.runs_dir) / config.run_name()):
         return _train_locked(config, progress_bar, verbose, resume, force, zoo_defaults)
 
@@ -257,6 +265,9 @@ def _train_locked(
     saver = run_checkpoints(config, run_dir, env)
     if saver is not None:
         callbacks.append(saver)
+    evaluator = game_eval_callback(config, run_dir)
+    if evaluator is not None:
+        callbacks.append(evaluator)
     start = time.perf_counter()
     try:
         with stop_with_checkpoint(saver) if saver is not None else contextlib.nullcontext():
@@ -270,6 +281,8 @@ def _train_locked(
         save_model(model, run_dir / "model.zip", run_dir)
     finally:
         env.close()
+        if evaluator is not None:
+            evaluator.close()
 
     eval_env = make_env(config)
     eval_seed = 10_000 + config.seed
@@ -333,20 +346,51 @@ def _size(n_bytes: int) -> str:
     return f"{n_bytes / 1e9:.1f} GB" if n_bytes >= 1e9 else f"{n_bytes / 1e6:,.0f} MB"
 
 
+def game_eval_callback(config: TrainConfig, run_dir: Path) -> GameEvalCallback | None:
+    """The run's evaluations during training (``config.eval_freq``; None for 0): on an
+    env of their own made as the final evaluation's, seeded as its first games."""
+    if not config.eval_freq:
+        return None
+    return GameEvalCallback(
+        lambda: make_env(config),
+        config.eval_freq,
+        config.eval_freq_games,
+        run_dir / EVALUATIONS_CSV,
+        seed=10_000 + config.seed,
+        group=config.subgoal_group,
+    )
+
+
 def plot_learning_curve(run_dir: Path, out: Path, window: int = 20) -> None:
-    """Game reward against steps, from the run's monitor CSV (SB3's own reader)."""
+    """Game reward against steps, from the run's monitor CSV (SB3's own reader), and
+    with ``evaluations.csv`` (``--eval-freq``) the greedy evaluations beside it: their
+    mean reward on the same axes, their success rate in a panel below."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     frame = load_results(str(run_dir))
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    evaluations = read_evaluations(run_dir)
+    panels = 1 if evaluations is None else 2
+    fig, axes = plt.subplots(panels, 1, figsize=(6, 3.5 * panels), sharex=True, squeeze=False)
+    ax = axes[0, 0]
     if len(frame):
         steps = frame["l"].cumsum()
-        ax.plot(steps, frame["r"].rolling(window, min_periods=1).mean())
-    ax.set_xlabel("agent steps")
+        mean = frame["r"].rolling(window, min_periods=1).mean()
+        ax.plot(steps, mean, label=f"training games (mean of {window})")
     ax.set_ylabel(f"game reward (mean of {window})")
+    if evaluations is not None:
+        games = int(evaluations["n_games"].max()) if len(evaluations) else 0
+        greedy = f"greedy games (mean of {games})"
+        ax.plot(evaluations["timesteps"], evaluations["mean_reward"], "o-", label=greedy)
+        ax.set_ylabel("game reward")
+        ax.legend()
+        success = axes[1, 0]
+        success.plot(evaluations["timesteps"], evaluations["success_rate"], "o-", color="C1")
+        success.set_ylabel("greedy success rate")
+        success.set_ylim(-0.05, 1.05)
+    axes[-1, 0].set_xlabel("agent steps")
     ax.set_title(run_dir.name)
     fig.tight_layout()
     fig.savefig(out, dpi=100)
