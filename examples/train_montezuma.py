@@ -3,7 +3,7 @@
 A stock SB3 DQN learns, from the planner's subgoals, to move between the places of
 room 1 (the RAM detector turns the emulator's RAM into atoms). Games are counted by
 the Monitor on the base env. Run: ``python examples/train_montezuma.py --steps 1000000``
-(about 30-40 minutes on two CPU cores; the benchmark, benchmarks/montezuma.py, compares
+(about 30-40 minutes on two CPU cores; the benchmark, benchmarks/montezuma/montezuma.py, compares
 it with flat DQN and h-DQN).
 """
 

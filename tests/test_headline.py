@@ -1,7 +1,7 @@
 """The headline model, as a newcomer meets it: a published folder that opens the door.
 
-models/montezuma-prl-dqn/ is a seed of benchmarks/montezuma.py's run of the shipped
-recipe, published with benchmarks/publish_headline.py. It loads with the safe default
+models/montezuma-prl-dqn/ is a seed of benchmarks/montezuma/montezuma.py's run of the shipped
+recipe, published with benchmarks/montezuma/publish_headline.py. It loads with the safe default
 loader and no flag, and its config is what `sb3-prl train --algo prl_dqn` trains.
 """
 

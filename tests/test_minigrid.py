@@ -355,9 +355,9 @@ def test_egocentric_features_read_the_same_at_every_distance() -> None:
 
 
 def test_a_wider_view_sees_the_goal_a_7x7_view_must_search_for() -> None:
-    """DoorKey-8x8, seed 1008 (a greedy loop of benchmarks/doorkey_loops.py): the agent
-    stands in the open doorway (3, 1) facing east, the goal in the corner (6, 6), five
-    rows to its right: out of a 7x7 view's reach (three cells either side), inside an
+    """DoorKey-8x8, seed 1008 (a greedy loop of benchmarks/investigations/doorkey_loops.py):
+    the agent stands in the open doorway (3, 1) facing east, the goal in the corner (6, 6),
+    five rows to its right: out of a 7x7 view's reach (three cells either side), inside an
     11x11 one's. The features keep their size, so one network serves both."""
 
     def goal_seen(view_size: int | None) -> list[int]:
@@ -652,18 +652,18 @@ def test_sb3_prl_generalize_runs_the_package_study_and_no_benchmark_file(tmp_pat
     out = tmp_path / "generalization.json"
     assert main(["generalize", *RANDOM_ROW, "--out", str(out)]) == 0
     loaded = {getattr(module, "__file__", None) for module in list(sys.modules.values())}
-    assert str(ROOT / "benchmarks" / "generalize.py") not in loaded
+    assert str(ROOT / "benchmarks" / "minigrid" / "generalize.py") not in loaded
     (record,) = json.loads(out.read_text())
     assert record["command"].startswith("sb3-prl generalize --env doorkey")
 
 
 def test_the_benchmark_script_runs_the_same_study(tmp_path: Any) -> None:
     out = tmp_path / "generalization.json"
-    script = [sys.executable, "benchmarks/generalize.py", *RANDOM_ROW, "--out", str(out)]
+    script = [sys.executable, "benchmarks/minigrid/generalize.py", *RANDOM_ROW, "--out", str(out)]
     result = subprocess.run(script, capture_output=True, text=True, cwd=ROOT, check=False)
     assert result.returncode == 0, result.stderr
     (record,) = json.loads(out.read_text())
-    assert record["command"].startswith("python benchmarks/generalize.py --env doorkey")
+    assert record["command"].startswith("python benchmarks/minigrid/generalize.py --env doorkey")
 
 
 def test_records_of_methods_this_version_lacks_are_kept(tmp_path: Any) -> None:
@@ -677,8 +677,8 @@ def test_records_of_methods_this_version_lacks_are_kept(tmp_path: Any) -> None:
 
 
 def doorkey_loops_benchmark() -> ModuleType:
-    """benchmarks/doorkey_loops.py, the loop finder: a script (its own analysis, no library
-    code), loaded once by path from the checkout."""
+    """benchmarks/investigations/doorkey_loops.py, the loop finder: a script (its own
+    analysis, no library code), loaded once by path from the checkout."""
     return load_script("doorkey_loops.py", "doorkey_loops_benchmark")
 
 

@@ -1,6 +1,6 @@
 """Montezuma's Revenge room 1: replay the stored 400-point path and watch the atoms.
 
-The path (tests/data/montezuma_path.json, made by benchmarks/find_montezuma_path.py)
+The path (tests/data/montezuma_path.json, made by benchmarks/montezuma/find_montezuma_path.py)
 goes start platform -> rope -> right ladder -> over the skull -> left ladder, jumps at
 the key from the left platform, then goes all the way back and out through the right
 door, without losing a life.

@@ -1,5 +1,5 @@
-"""benchmarks/montezuma.py's record of a run: machine-free settings, written before anything
-after the final evaluation can fail."""
+"""benchmarks/montezuma/montezuma.py's record of a run: machine-free settings, written
+before anything after the final evaluation can fail."""
 
 from __future__ import annotations
 
@@ -79,7 +79,7 @@ def test_the_documented_command_line_keeps_its_meaning_and_its_record_keys(
     montezuma: ModuleType,
 ) -> None:
     """The README's command, as the long background runs were started with it."""
-    from sb3_prl.run.script_args import parse_args
+    from script_args import parse_args
 
     command = (
         "--methods prl-eps --protocols standard --timeout-terminates --n-steps 3 --gamma 0.95 "
@@ -265,7 +265,7 @@ def test_a_montezuma_game_replays_with_the_same_detector_to_the_same_outcomes() 
 def test_fused_adam_gives_every_network_torchs_fused_kernel(montezuma: ModuleType) -> None:
     """--fused-adam is an optimizer setting only: the same network, Adam's fused kernel."""
     pytest.importorskip("ale_py")
-    from sb3_prl.run.script_args import parse_args
+    from script_args import parse_args
 
     for flag, fused in (("", None), ("--fused-adam", True)):
         args = parse_args(montezuma.Args, f"--methods prl-eps --steps 2000 {flag}".split())

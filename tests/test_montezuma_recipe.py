@@ -84,13 +84,13 @@ RECIPES = {
 
 @pytest.mark.parametrize("algo", list(RECIPES))
 def test_the_benchmarks_runs_trained_the_shipped_config(algo: str) -> None:
-    """benchmarks/montezuma.py builds its own env and model; its recipe rows count for
+    """benchmarks/montezuma/montezuma.py builds its own env and model; its recipe rows count for
     `sb3-prl train --algo <algo>` only while both make the same game and the same model."""
     pytest.importorskip("ale_py")
     from benchmark_scripts import load_script
+    from script_args import parse_args
 
     from sb3_prl.run.models import TRUSTED, algo_kwargs
-    from sb3_prl.run.script_args import parse_args
 
     method, model_class, command = RECIPES[algo]
     bench = load_script("montezuma.py", "montezuma_benchmark")

@@ -1,4 +1,5 @@
-"""benchmarks/montezuma_skills.py's building blocks: starts, restores, sticky actions, baseline.
+"""benchmarks/montezuma/montezuma_skills.py's building blocks: starts, restores, sticky
+actions, baseline.
 
 The harness trains each subgoal of room 1 alone from where the stored route begins its
 attempt. Its numbers mean something only if each start is at the right subgoal, a

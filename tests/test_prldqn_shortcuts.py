@@ -3,7 +3,7 @@
 With ε at its floor nearly every step asks for the greedy action, and SB3's ``predict``
 deep-copies the Dict and walks every module to set eval mode each time. The shortcut is
 kept because it is measured at more than 2% of a Montezuma run
-(benchmarks/bench_prldqn_shortcuts.py); these tests hold it to SB3's actions.
+(benchmarks/speed/bench_prldqn_shortcuts.py); these tests hold it to SB3's actions.
 """
 
 from __future__ import annotations

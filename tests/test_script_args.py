@@ -1,6 +1,6 @@
 """The benchmark scripts' command lines: one option per dataclass field, each with help.
 
-sb3_prl.run.script_args turns a script's ``Args`` dataclass into argparse options: the
+benchmarks/script_args.py turns a script's ``Args`` dataclass into argparse options: the
 field's docstring (or comment) is the help line, a ``Literal`` gives choices, and a
 comma list is checked item by item. Every script of benchmarks/ reads its options so.
 """
@@ -14,11 +14,12 @@ from typing import Literal
 
 import pytest
 from benchmark_scripts import load_script
-
-from sb3_prl.run.script_args import build_parser, comma_list, parse_args
+from script_args import build_parser, comma_list, parse_args
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
-SCRIPTS = sorted(p.name for p in BENCHMARKS.glob("*.py") if p.name != "generalize.py")
+SCRIPTS = sorted(
+    str(p.relative_to(BENCHMARKS)) for p in BENCHMARKS.glob("*/*.py") if p.name != "generalize.py"
+)
 # generalize.py runs sb3_prl.studies.generalize, whose options are the CLI's.
 
 
@@ -84,7 +85,20 @@ def load(script: str) -> ModuleType:
 
 @pytest.mark.parametrize("script", SCRIPTS)
 def test_every_benchmark_option_has_a_help_line(script: str) -> None:
+    """Every script of benchmarks/<group>/ (benchmarks/ itself holds only script_args.py)."""
     parser = build_parser(load(script).Args)  # refuses a field without help
     options = [action for action in parser._actions if action.dest != "help"]
     assert options and all(action.help for action in options)
     assert "parse_args(Args" in (BENCHMARKS / script).read_text()  # and reads them so
+
+
+def test_benchmarks_are_grouped_and_each_script_has_a_line_in_the_readme() -> None:
+    flat = sorted(p.name for p in BENCHMARKS.glob("*.py"))
+    assert flat == ["script_args.py"]  # every script in a group: montezuma/, minigrid/, ...
+    readme = (BENCHMARKS / "README.md").read_text()
+    scripts = [p for p in BENCHMARKS.glob("*/*") if p.suffix in (".py", ".sh")]
+    assert len(scripts) > 8
+    for group in {p.parent for p in scripts}:
+        assert len([p for p in scripts if p.parent == group]) <= 8, group.name
+    missing = [p for p in scripts if f"`{p.relative_to(BENCHMARKS)}`" not in readme]
+    assert missing == []

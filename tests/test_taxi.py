@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def load_benchmark() -> ModuleType:
-    """benchmarks/taxi.py is a script, not a package module: load it by path, once."""
+    """benchmarks/toys/taxi.py is a script, not a package module: load it by path, once."""
     return load_script("taxi.py", "taxi_benchmark")
 
 

@@ -95,7 +95,7 @@ PLACES: dict[str, Rect] = {
     # is where the player stands. The RAM and the screen, a frame apart, must agree on it,
     # so the middle ladder's rungs next to its floors (197, 233), a fall's first frames
     # (190, 188) and a jump's last (195, 196) are left out. Checked by
-    # benchmarks/montezuma_detector_agreement.py (random play, deaths and respawns).
+    # benchmarks/investigations/montezuma_detector_agreement.py (random play, deaths and respawns).
     # The top floor. Start platform: walkable x 65..89; jump right from x 77 to catch the
     # rope, from x 81 to land on the right ledge (x 100), from x 65..69 onto the left
     # ledge (x 43..47; from x 73 or 77 the jump falls short, into the gap).
@@ -556,7 +556,7 @@ def make_montezuma_base_env(
     :param first_frames: keep each step's first emulator frame for the pixel detector
         (:mod:`sb3_prl.envs.ale_frames`): the emulator runs one frame at a time, the same
         game as ALE's own frame skip, about 20% fewer env steps/s with the pixel
-        detector (benchmarks/bench_montezuma_atoms.py). Needs a fixed frameskip.
+        detector (benchmarks/speed/bench_montezuma_atoms.py). Needs a fixed frameskip.
     :param ale_kwargs: passed to ``gymnasium.make`` (``repeat_action_probability``,
         ``frameskip``, ``max_num_frames_per_episode``, ...). With pixels, ``frameskip``
         goes to the preprocessing, which needs the emulator itself to skip none; with

@@ -52,7 +52,7 @@ class _Rows:
     n-step logic runs unchanged on Dict storage. Its two reads, ``rows[batch, envs]``
     with two integer arrays, gather from each (buffer_size, n_envs, ...) array seen as
     one row per slot, with ``np.take``: the same values as NumPy's two-array indexing
-    at about half its cost (benchmarks/bench_update_overheads.py).
+    at about half its cost (benchmarks/speed/bench_update_overheads.py).
     """
 
     def __init__(self, arrays: dict[str, np.ndarray]) -> None:

@@ -253,7 +253,7 @@ class PRLDQN(DQN):
 
     # ---------------------------------------------------------------------------------
     # The one shortcut around SB3's per-step paths, kept because it is measured at more
-    # than 2% of a Montezuma run's wall time (benchmarks/bench_prldqn_shortcuts.py,
+    # than 2% of a Montezuma run's wall time (benchmarks/speed/bench_prldqn_shortcuts.py,
     # benchmarks/results/prldqn_shortcuts.json); the greedy actions are policy.predict's.
     def _greedy(
         self,

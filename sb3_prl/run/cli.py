@@ -203,13 +203,13 @@ def _build_parser() -> argparse.ArgumentParser:
     general = commands.add_parser(
         "generalize",
         help="the zero-shot MiniGrid study (DoorKey, KeyCorridor, UnlockPickup) of "
-        "sb3_prl.run.generalize; its own --help lists the options",
+        "sb3_prl.studies.generalize; its own --help lists the options",
         add_help=False,
     )
     general.add_argument("generalize_args", nargs=argparse.REMAINDER, help="its options")
 
     plan = commands.add_parser(
-        "plan",  # not a contract key: the command's name
+        "plan",
         help="print a plan for a PDDL domain and problem",
     )
     plan.add_argument("domain")
@@ -446,7 +446,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = _build_parser().parse_args(argv)
     commands = {
         "train": _train,
-        "plan": _plan,  # not a contract key: the command's name
+        "plan": _plan,
         "evaluate": _evaluate,
         "publish": _publish,
         "zoo": _zoo,

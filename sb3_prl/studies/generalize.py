@@ -24,7 +24,7 @@ The study's parts: :mod:`~sb3_prl.studies.generalize_setup` (config, families, e
 :mod:`~sb3_prl.studies.generalize_records` (the JSON, table and plot). Run it either way::
 
     sb3-prl generalize --steps 100000                   # writes benchmarks/results/
-    python benchmarks/generalize.py --steps 100000      # the same, from a checkout
+    python benchmarks/minigrid/generalize.py --steps 100000      # the same, from a checkout
 
 Every record of the result names the command that made it.
 """

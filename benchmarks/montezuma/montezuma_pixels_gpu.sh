@@ -3,8 +3,8 @@
 # issue 9's item 9. The GPU image has PyTorch but not SB3, gymnasium, ale-py or pyperplan,
 # and cannot fetch them, so the wheels travel with the working tree:
 #
-#   bash benchmarks/montezuma_pixels_gpu.sh fetch     # here: wheels for Python 3.12 into .whl/
-#   bash benchmarks/montezuma_pixels_gpu.sh run       # there (carry .whl): train, evaluate
+#   bash benchmarks/montezuma/montezuma_pixels_gpu.sh fetch     # here: wheels for Python 3.12 into .whl/
+#   bash benchmarks/montezuma/montezuma_pixels_gpu.sh run       # there (carry .whl): train, evaluate
 #
 # Results go to $OUT/montezuma_pixels (or benchmarks/results/montezuma_pixels). The budget
 # (STEPS, default 200k) fits one 10-minute device call: the pixel env sets the pace.
@@ -24,11 +24,11 @@ run)
   export PYTHONPATH="/tmp/site:$PWD" PYTHONUNBUFFERED=1
   OUT_DIR="${OUT:-benchmarks/results}/montezuma_pixels"
   python3 -c "import torch; print('cuda:', torch.cuda.is_available())"
-  timeout "${LIMIT_S:-540}" python3 benchmarks/montezuma.py --obs pixels --device cuda \
+  timeout "${LIMIT_S:-540}" python3 benchmarks/montezuma/montezuma.py --obs pixels --device cuda \
     --methods prl-eps --protocols curriculum --timeout-terminates \
     --steps "${STEPS:-200000}" --buffer-size 100000 --eval-freq 50000 --eval-games 5 \
     --final-eval-games 20 --out-dir "$OUT_DIR" ||
     echo "stopped at the time limit: the partial CSVs are in $OUT_DIR"
-  python3 benchmarks/montezuma.py --summarize --out-dir "$OUT_DIR" || true ;;
+  python3 benchmarks/montezuma/montezuma.py --summarize --out-dir "$OUT_DIR" || true ;;
 *) echo "usage: $0 fetch|run" >&2; exit 2 ;;
 esac

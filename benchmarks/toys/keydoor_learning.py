@@ -4,7 +4,8 @@ Stock SB3 DQN with training.KEYDOOR_DQN on ``sb3_prl/KeyDoor-PRL-v0`` (PRL) and 
 plain ``KeyDoorEnv`` (flat), each seed trained for ``steps`` agent steps, then 50 games
 with the greedy policy on the same evaluation seeds.
 
-Run: ``python benchmarks/keydoor_learning.py`` (writes benchmarks/results/keydoor_learning.json).
+Run: ``python benchmarks/toys/keydoor_learning.py``
+(writes benchmarks/results/keydoor_learning.json).
 """
 
 from __future__ import annotations
@@ -21,10 +22,12 @@ from stable_baselines3 import DQN
 import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.keydoor import KeyDoorEnv
-from sb3_prl.run.script_args import comma_list, parse_args
 from sb3_prl.run.training import KEYDOOR_DQN
 
-RESULTS = Path(__file__).resolve().parent / "results"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import comma_list, parse_args
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 
 @dataclass
@@ -48,7 +51,7 @@ def main(args: Args) -> None:
         rows.append({"seed": seed, "prl_dqn_success": prl, "flat_dqn_success": flat})
         print(f"seed {seed}: PRL-DQN {prl:.0%}, flat DQN {flat:.0%} after {args.steps} steps")
     record = {
-        "command": "python benchmarks/keydoor_learning.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/toys/keydoor_learning.py " + " ".join(sys.argv[1:]),
         "args": asdict(args),
         "hyperparams": KEYDOOR_DQN,
         "results": rows,

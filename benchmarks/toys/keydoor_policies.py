@@ -7,12 +7,12 @@ recorded. The HDQN variants (``HDQN-learned``, ``HDQN-planner``, not in the defa
 compare the two-level baseline on the same footing, playing with their own
 meta-controller.
 
-Run from the repository root:  python benchmarks/keydoor_policies.py
+Run from the repository root:  python benchmarks/toys/keydoor_policies.py
 It prints a table per grid size and writes benchmarks/results/keydoor_policies.json
 (about 2.5 minutes on 2 cores; with ``--variants MultiInputPolicy HDQNPolicy
 HDQNPolicy-per_subgoal``, as the stored results were made, 3.5). The baselines::
 
-    python benchmarks/keydoor_policies.py --sizes 7 --variants MultiInputPolicy \\
+    python benchmarks/toys/keydoor_policies.py --sizes 7 --variants MultiInputPolicy \\
         HDQN-learned HDQN-planner --output benchmarks/results/keydoor_hdqn.json
 """
 
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import platform
+import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -35,8 +36,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.learn.hdqn import HDQN, HDQNPolicy
-from sb3_prl.run.script_args import parse_args
 from sb3_prl.run.training import KEYDOOR_DQN
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
 
 Variant = Literal[
     "MultiInputPolicy", "HDQNPolicy", "HDQNPolicy-per_subgoal", "HDQN-learned", "HDQN-planner"

@@ -1,12 +1,12 @@
 """Montezuma ablation: the best configuration, one lever removed per row, from run CSVs.
 
 Each row reads the greedy evaluation curves (``<run>_eval.csv``, 10 greedy games from
-real resets every 25k steps) that benchmarks/montezuma.py writes as it trains, so a run
+real resets every 25k steps) that benchmarks/montezuma/montezuma.py writes as it trains, so a run
 still going, or cut short, counts up to where it got. Per row: greedy door rate at 250k
 and 500k steps (per seed), steps to the first evaluation at >= 90%, and the weakest skill
 (greedy success per attempt in the final 100 games) where the run has finished.
 
-    python benchmarks/montezuma_ablation.py      # prints the table, writes the JSON
+    python benchmarks/montezuma/montezuma_ablation.py      # prints the table, writes the JSON
 
 Writes benchmarks/results/montezuma_ablation.json. A row lists only the seeds run so
 far; "-" is a point the run has not reached.
@@ -17,13 +17,16 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sb3_prl.run.script_args import comma_list, parse_args
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import comma_list, parse_args
 
-RESULTS = Path(__file__).resolve().parent / "results"
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+RUN = "python benchmarks/montezuma/montezuma.py"
 BEST = "--timeout-terminates --n-steps 3 --gamma 0.95"
 # the standard-protocol recipe that prl_dqn.yml ships, less its eps floor
 TARGETS = "--double-q --tau 0.005 --target-update-interval 4"
@@ -32,32 +35,32 @@ ROWS = [
     (
         "best (curriculum, eps per subgoal, terminal timeouts, 3-step, gamma 0.95, ledges)",
         "prl-eps+tt+nstep3+ledges+g95_curriculum",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols curriculum {BEST} "
+        f"{RUN} --methods prl-eps --protocols curriculum {BEST} "
         "--variant tt+nstep3+ledges+g95 --steps 1000000 --seeds S",
     ),
     (
         "- curriculum (standard protocol, no restores)",
         "prl-eps+tt+nstep3+ledges+g95_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} "
         "--variant tt+nstep3+ledges+g95 --steps 1000000 --seeds S",
     ),
     (
         "- curriculum, + Double DQN targets (a lever tried against the late dips)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} "
         "--double-q --variant tt+nstep3+ledges+g95+ddqn --steps 1000000 --seeds S",
     ),
     (
         "- curriculum, + Double DQN, + Polyak targets (tau 0.005), + eps floor 0.01 per subgoal",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.01 "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01 --steps 1000000 --seeds S",
     ),
     (
         "the same, learning rate 2e-4 (1e-4 above): a lever for the Figure 5 measure",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lr2e-4_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.01 "
         "--learning-rate 0.0002 --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lr2e-4 "
         "--steps 1000000 --seeds S",
@@ -65,7 +68,7 @@ ROWS = [
     (
         "the same, learning rate lin_2e-4 (2e-4 decayed linearly to 0 over the run)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2e-4_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.01 "
         "--learning-rate lin_2e-4 --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2e-4 "
         "--steps 1000000 --seeds S",
@@ -73,7 +76,7 @@ ROWS = [
     (
         "the same, learning rate lin_2e-4_1e-4_0.3 (2e-4 down to 1e-4 by 300k, then 1e-4)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 1e-4,0.3 "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k "
         "--steps 1000000 --seeds S",
@@ -81,7 +84,7 @@ ROWS = [
     (
         "the same, learning rate lin_2e-4_5e-5_0.5 (2e-4 down to 5e-5 by 500k, then 5e-5)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to5e-5at500k_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 5e-5,0.5 "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to5e-5at500k "
         "--steps 1000000 --seeds S",
@@ -89,7 +92,7 @@ ROWS = [
     (
         "the same (decayed rate) with Adam's fused kernel (the same update to float rounding)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+fusedadam_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 1e-4,0.3 "
         "--fused-adam "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+fusedadam "
@@ -98,7 +101,7 @@ ROWS = [
     (
         "the same (decayed rate) with a replay buffer of 500k transitions (200k above)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+buf500k_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 1e-4,0.3 "
         "--buffer-size 500000 "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+buf500k "
@@ -107,7 +110,7 @@ ROWS = [
     (
         "the same, learning rate 2e-4 and eps floor 0 per subgoal (a mastered skill is greedy)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor0+lr2e-4_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.0 "
         "--learning-rate 0.0002 --variant tt+nstep3+ledges+g95+ddqn+polyak+floor0+lr2e-4 "
         "--steps 600000 --seeds S",
@@ -115,7 +118,7 @@ ROWS = [
     (
         "the shipped recipe with W read from the screen (detector pixels; RAM observation)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+pxdet_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.01 "
         "--detector pixels --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+pxdet "
         "--steps 500000 --seeds S",
@@ -123,7 +126,7 @@ ROWS = [
     (
         "the same, the pixel detector with its ladder-top fix (the row above had none)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+pxdet-ladderfix_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.01 "
         "--detector pixels --variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+pxdet-ladderfix "
         "--steps 500000 --seeds S",
@@ -131,7 +134,7 @@ ROWS = [
     (
         "prl_dqn.yml's recipe (the decayed rate) with W read from the screen (pixels; RAM obs)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+pxdet_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 1e-4,0.3 "
         "--detector pixels "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+pxdet "
@@ -141,7 +144,7 @@ ROWS = [
         "the same, the pixel detector reading each step's first frame too (and the landing "
         "and walk rules)",
         "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+pxfirst_standard",
-        f"python benchmarks/montezuma.py --methods prl-eps --protocols standard {BEST} {TARGETS} "
+        f"{RUN} --methods prl-eps --protocols standard {BEST} {TARGETS} "
         "--exploration-final-eps 0.01 --learning-rate 2e-4 --learning-rate-decay 1e-4,0.3 "
         "--detector pixels "
         "--variant tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k+pxfirst "
@@ -152,31 +155,31 @@ ROWS = [
     (
         "- curriculum - eps per subgoal (stock DQN's global schedule)",
         "prl-dqn+tt+nstep3+ledges+g95_standard",
-        f"python benchmarks/montezuma.py --methods prl-dqn --protocols standard {BEST} "
+        f"{RUN} --methods prl-dqn --protocols standard {BEST} "
         "--variant tt+nstep3+ledges+g95 --steps 500000 --seeds S",
     ),
     (
         "- curriculum - terminal timeouts (a timeout truncates)",
         "prl-eps+nstep3+ledges+g95_standard",
-        "python benchmarks/montezuma.py --methods prl-eps --protocols standard --n-steps 3 "
+        f"{RUN} --methods prl-eps --protocols standard --n-steps 3 "
         "--gamma 0.95 --variant nstep3+ledges+g95 --steps 500000 --seeds S",
     ),
     (
         "- curriculum - n-step returns (1-step)",
         "prl-eps+tt+ledges+g95_standard",
-        "python benchmarks/montezuma.py --methods prl-eps --protocols standard "
+        f"{RUN} --methods prl-eps --protocols standard "
         "--timeout-terminates --gamma 0.95 --variant tt+ledges+g95 --steps 500000 --seeds S",
     ),
     (
         "- curriculum - gamma 0.95 (gamma 0.99)",
         "prl-eps+tt+nstep3+ledges_standard",
-        "python benchmarks/montezuma.py --methods prl-eps --protocols standard "
+        f"{RUN} --methods prl-eps --protocols standard "
         "--timeout-terminates --n-steps 3 --variant tt+nstep3+ledges --steps 500000 --seeds S",
     ),
     (
         "- gamma 0.95 (gamma 0.99)",
         "prl-eps+tt+nstep3+ledges_curriculum",
-        "python benchmarks/montezuma.py --methods prl-eps --protocols curriculum "
+        f"{RUN} --methods prl-eps --protocols curriculum "
         "--timeout-terminates --n-steps 3 --variant tt+nstep3+ledges --seeds S",
     ),
 ]
@@ -184,26 +187,25 @@ ROWS += [  # the baselines, in the same harness, budget and evaluation
     (
         "baseline: h-DQN (learned meta-controller, same env, gamma 0.95)",
         "hdqn+tt+g95_standard",
-        "python benchmarks/montezuma.py --methods hdqn --protocols standard "
+        f"{RUN} --methods hdqn --protocols standard "
         "--timeout-terminates --gamma 0.95 --variant tt+g95 --steps 1000000 --seeds S",
     ),
     (
         "baseline: sorl-style (planner proposes, meta learns which, gamma 0.95)",
         "sorl-style+tt+g95_standard",
-        "python benchmarks/montezuma.py --methods sorl-style --protocols standard "
+        f"{RUN} --methods sorl-style --protocols standard "
         "--timeout-terminates --gamma 0.95 --variant tt+g95 --steps 1000000 --seeds S",
     ),
     (
         "baseline: flat DQN, gamma 0.95 (extrinsic reward, RAM observation)",
         "dqn+g95_standard",
-        "python benchmarks/montezuma.py --methods dqn --protocols standard --gamma 0.95 "
+        f"{RUN} --methods dqn --protocols standard --gamma 0.95 "
         "--variant g95 --steps 1000000 --seeds S",
     ),
     (
         "baseline: PPO + RND novelty bonus (8 envs, RAM observation)",
         "ppo-rnd_standard",
-        "python benchmarks/montezuma.py --methods ppo-rnd --protocols standard --gamma 0.99 "
-        "--steps 1000000 --seeds S",
+        f"{RUN} --methods ppo-rnd --protocols standard --gamma 0.99 --steps 1000000 --seeds S",
     ),
 ]
 NOT_RUN = [
@@ -214,7 +216,7 @@ NOT_RUN = [
 
 @dataclass
 class Args:
-    out_dir: str = str(RESULTS / "montezuma")  # where benchmarks/montezuma.py wrote the runs
+    out_dir: str = str(RESULTS / "montezuma")  # where montezuma.py wrote the runs
     seeds: str = comma_list("0,1,2,3,4,5,6,7,8,9,10,11", item=int)  # the seeds to look for
 
 

@@ -15,7 +15,7 @@ hyperparameters, one thread (torch's and XLA's), ``--repeats`` times interleaved
 process; the median steps/s is kept and divided by ``sb3-box``'s. Run it with nothing
 else on the CPU:
 
-    python benchmarks/bench_sbx.py
+    python benchmarks/speed/bench_sbx.py
 
 Writes benchmarks/results/throughput_sbx.json.
 """
@@ -31,6 +31,9 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import comma_list, parse_args
+
 # One thread for XLA as for torch: set before JAX is imported.
 os.environ.setdefault(
     "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
@@ -43,9 +46,8 @@ from gymnasium.wrappers import FlattenObservation
 from stable_baselines3.common.monitor import Monitor
 
 from sb3_prl.envs.montezuma import make_montezuma_base_env, make_montezuma_env
-from sb3_prl.run.script_args import comma_list, parse_args
 
-RESULTS = Path(__file__).resolve().parent / "results"
+RESULTS = Path(__file__).resolve().parents[1] / "results"
 CONFIGS = ("sb3-box", "sbx-box", "sb3-prl", "sbx-prl")
 ROOT = RESULTS.parents[1]
 # bench_throughput.py's shared settings (run as a script, this folder is on sys.path)
@@ -103,7 +105,7 @@ def main(args: Args) -> None:
         ratio = f"{median[config] / reference:.2f}" if reference else "-"
         print(f"{config:10} {median[config]:8.0f} {ratio:>17}")
     record = {
-        "command": "python benchmarks/bench_sbx.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/speed/bench_sbx.py " + " ".join(sys.argv[1:]),
         "args": asdict(args) | {"configs": configs, "out": _portable(args.out)},
         "hyperparameters": HYPER,
         "steps_per_s_runs": runs,

@@ -9,7 +9,7 @@ Losing a life ends an exploration: the stored path must reach the door with all 
 The emulator and the search's random generator are both seeded, so a run that reaches
 the target within its time budget (about 3 s with the defaults) is exactly repeatable.
 
-Run:  python benchmarks/find_montezuma_path.py  (--help lists the settings)
+Run:  python benchmarks/montezuma/find_montezuma_path.py  (--help lists the settings)
 It writes tests/data/montezuma_path.json, which tests/test_montezuma.py replays.
 """
 
@@ -18,15 +18,18 @@ from __future__ import annotations
 import json
 import math
 import random
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from sb3_prl.envs.montezuma import ENV_ID, RAM_BYTES, make_montezuma_base_env
-from sb3_prl.run.script_args import parse_args
 
-REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 @dataclass
@@ -161,7 +164,7 @@ def main(args: Args) -> None:
     door_step = next((step for step, reward in rewards if reward == 300.0), None)
     header = {
         "env_id": ENV_ID,
-        "generated_by": "benchmarks/find_montezuma_path.py",
+        "generated_by": "benchmarks/montezuma/find_montezuma_path.py",
         "seed": args.seed,
         "frameskip": args.frameskip,
         "repeat_action_probability": args.repeat_action_probability,

@@ -10,8 +10,8 @@ compared with the optimal mean return of those episodes (breadth-first search ov
 Taxi's transition table). A run stops once it is optimal on ``confirm`` evaluations in
 a row, or at ``max_steps``.
 
-    python benchmarks/taxi.py                 # seed 0; writes benchmarks/results/taxi.json
-    python benchmarks/taxi.py --seeds=0,1,2   # one record per method and seed
+    python benchmarks/toys/taxi.py                 # seed 0; writes benchmarks/results/taxi.json
+    python benchmarks/toys/taxi.py --seeds=0,1,2   # one record per method and seed
 """
 
 from __future__ import annotations
@@ -33,7 +33,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_prl.common.contract import Predictor
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.taxi import ENV_ID, make_taxi_base_env, make_taxi_prl_env
-from sb3_prl.run.script_args import comma_list, parse_args
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import comma_list, parse_args
 
 PRL_DQN: dict[str, Any] = {
     "learning_rate": 1e-3,
@@ -151,7 +153,7 @@ def run(method: str, seed: int, args: Args, target: float) -> dict[str, Any]:
         "train_wall_s": round(time.perf_counter() - start, 1),
         "curve": callback.curve,
         "hyperparams": PRL_DQN if prl else FLAT_DQN,
-        "command": "python benchmarks/taxi.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/toys/taxi.py " + " ".join(sys.argv[1:]),
     }
 
 

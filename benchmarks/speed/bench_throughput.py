@@ -39,7 +39,7 @@ wrappers), the replay buffer's add and sample, the gradient step, the target upd
 the action choice and the deep copies of infos and observations that SB3 makes. The
 parts nest (a sample is inside the gradient step), so they do not sum to the whole.
 
-    python benchmarks/bench_throughput.py
+    python benchmarks/speed/bench_throughput.py
 
 Writes benchmarks/results/throughput.json.
 """
@@ -68,9 +68,11 @@ from sb3_prl.common import contract as keys
 from sb3_prl.envs.montezuma import make_montezuma_base_env, make_montezuma_env
 from sb3_prl.learn.curriculum import SubgoalCurriculum
 from sb3_prl.learn.dqn import PRLDQN
-from sb3_prl.run.script_args import comma_list, parse_args
 
-RESULTS = Path(__file__).resolve().parent / "results"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import comma_list, parse_args
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
 CONFIGS = (
     "dqn-box",
     "dqn-box+fused",
@@ -86,6 +88,8 @@ CONFIGS = (
     "prl-eps+nstep+ddqn+polyak+fused",
     "prl-eps+nstep+ddqn+subproc2",
 )
+
+
 BASE = "dqn-box"  # the run a user compares with: SB3's DQN on ALE's own RAM Box
 
 
@@ -330,7 +334,7 @@ def main(args: Args) -> None:
         "repeats": args.repeats,
         "hyperparameters": {k: v for k, v in HYPER.items() if k != "policy_kwargs"},
         "records": records,
-        "command": "python benchmarks/bench_throughput.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/speed/bench_throughput.py " + " ".join(sys.argv[1:]),
     }
     Path(args.out).write_text(json.dumps(out, indent=2))
     print(f"wrote {args.out}")

@@ -19,9 +19,10 @@ in the loop. The emulator then shows the same frames (sticky actions included), 
 two sequences of subgoal outcomes, (step, subgoal, outcome) per ended attempt, are
 compared game by game: a game whose sequences are equal had every outcome unchanged.
 
-Run:  python benchmarks/montezuma_detector_agreement.py
+Run:  python benchmarks/investigations/montezuma_detector_agreement.py
 (writes benchmarks/results/montezuma_detector_agreement.json)
-      python benchmarks/montezuma_detector_agreement.py --model models/montezuma-prl-dqn
+      python benchmarks/investigations/montezuma_detector_agreement.py \
+          --model models/montezuma-prl-dqn
 (writes benchmarks/results/montezuma_detector_agreement_greedy.json)
 """
 
@@ -44,9 +45,12 @@ from sb3_prl.common.contract import attempt_outcome
 from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
 from sb3_prl.detectors.regions import Position
 from sb3_prl.envs.montezuma import PLACES, RAM_BYTES, MontezumaAtoms, make_montezuma_base_env
-from sb3_prl.run.script_args import comma_list, parse_args
 
-RESULTS = Path(__file__).resolve().parent / "results"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import comma_list, parse_args
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+COMMAND = "python benchmarks/investigations/montezuma_detector_agreement.py"
 LONG_RUN = 10  # steps: a parted run this long outlasts the one-frame lag by far
 RUN_BUCKETS = ("1", "2-9", f"{LONG_RUN}+")
 
@@ -431,7 +435,9 @@ def main_model(args: Args) -> None:
         f"(steps later on the screen: {dict(sorted(Counter(later).items()))})"
     )
     record = {
-        "command": " ".join(["python benchmarks/montezuma_detector_agreement.py", *sys.argv[1:]]),
+        "command": " ".join(
+            ["python benchmarks/investigations/montezuma_detector_agreement.py", *sys.argv[1:]]
+        ),
         "args": asdict(args),
         "seconds": time.perf_counter() - start,
         **result,
@@ -473,7 +479,9 @@ def main(args: Args) -> None:
         "rectangle's edge"
     )
     record = {
-        "command": " ".join(["python benchmarks/montezuma_detector_agreement.py", *sys.argv[1:]]),
+        "command": " ".join(
+            ["python benchmarks/investigations/montezuma_detector_agreement.py", *sys.argv[1:]]
+        ),
         "args": asdict(args),
         "agreement_all_seeds": total,
         "target_min_per_seed": 0.99,

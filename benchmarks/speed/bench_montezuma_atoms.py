@@ -5,12 +5,13 @@ target is a RAM detector that keeps >= 95% of the raw env's steps/s and a pixel
 detector under 100 microseconds a frame. Frames are those of the stored 400-point
 path (tests/data/montezuma_path.json), so every place of room 1 is in the sample.
 
-Run:  python benchmarks/bench_montezuma_atoms.py  (--help lists the settings)
+Run:  python benchmarks/speed/bench_montezuma_atoms.py  (--help lists the settings)
 """
 
 from __future__ import annotations
 
 import json
+import sys
 import time
 import timeit
 from dataclasses import dataclass
@@ -25,9 +26,11 @@ from sb3_prl.envs.montezuma import (
     make_pixel_detector,
     make_ram_detector,
 )
-from sb3_prl.run.script_args import parse_args
 
-REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 @dataclass
@@ -104,7 +107,7 @@ def main(args: Args) -> None:
         for first, pixel_env in pixel_envs.items():
             with_pixels[first].append(steps_per_second(pixel_env, None, actions))
     result = {
-        "command": "python benchmarks/bench_montezuma_atoms.py",
+        "command": "python benchmarks/speed/bench_montezuma_atoms.py",
         "pixel_detector_us_per_frame": pixel_us,
         "ram_detector_us_per_frame": ram_us,
         "raw_steps_per_s": max(raw),

@@ -22,13 +22,13 @@ benchmarks/results/montezuma_summary.json and draws montezuma_eval.png (greedy d
 vs steps) and montezuma_train.png (100-game average training reward vs games), the mean
 over seeds with a min-max band. Two runs at once on 2 cores::
 
-    python benchmarks/montezuma.py --methods prl-eps --protocols curriculum --seeds 0 &
-    python benchmarks/montezuma.py --methods prl-eps --protocols curriculum --seeds 1 &
-    wait; python benchmarks/montezuma.py --summarize
+    python benchmarks/montezuma/montezuma.py --methods prl-eps --protocols curriculum --seeds 0 &
+    python benchmarks/montezuma/montezuma.py --methods prl-eps --protocols curriculum --seeds 1 &
+    wait; python benchmarks/montezuma/montezuma.py --summarize
 
 Pixel run (84x84 frames, NatureCNN; for a GPU)::
 
-    python benchmarks/montezuma.py --obs pixels --device cuda --methods prl-eps
+    python benchmarks/montezuma/montezuma.py --obs pixels --device cuda --methods prl-eps
 """
 
 from __future__ import annotations
@@ -58,9 +58,11 @@ from sb3_prl.learn.callbacks import SubgoalMetricsCallback
 from sb3_prl.learn.curriculum import SubgoalCurriculum
 from sb3_prl.learn.dqn import PRLDQN, decayed_learning_rate
 from sb3_prl.run.hyperparams import learning_rate
-from sb3_prl.run.script_args import comma_list, parse_args
 
-RESULTS = Path(__file__).resolve().parent / "results"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import comma_list, parse_args
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
 WINDOW = 100
 METHODS = ("prl-eps", "prl-dqn", "dqn", "hdqn", "sorl-style", "ppo-rnd")
 FLAT = ("dqn", "ppo-rnd")  # extrinsic reward only, on the RAM observation alone
@@ -299,7 +301,7 @@ def portable(settings: dict[str, Any]) -> dict[str, Any]:
     ``<checkout>`` but lies beside it, and is kept as it is (a 1M-step run once lost its
     record at the very end to that mistake).
     """
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     out = dict(settings)
     for key, value in settings.items():
         if isinstance(value, str) and Path(value).is_relative_to(root):
@@ -432,7 +434,7 @@ def run(method: str, protocol: str, seed: int, args: Args, out: Path) -> dict[st
         "note": "eval: whole games from real resets, sticky actions on, no restores, a game "
         f"capped at {args.eval_max_game_steps} steps; training episodes are games (real "
         "reset to door, game over or time limit), restores included in their rewards",
-        "command": "python benchmarks/montezuma.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/montezuma/montezuma.py " + " ".join(sys.argv[1:]),
     }
     # The record first: it is what hours of training were for, and saving the model or
     # closing the envs may still fail.

@@ -14,7 +14,8 @@ plan. Then the same policy plays the same number of whole games from real resets
 comparison. Greedy, and at ε = 0.05. Every game is played by the package's game loop,
 :func:`sb3_prl.core.evaluation.evaluate_games` (its ``start`` and ``epsilon``).
 
-    python benchmarks/montezuma_respawn.py --model benchmarks/results/montezuma/RUN_model.zip
+    python benchmarks/investigations/montezuma_respawn.py \
+        --model benchmarks/results/montezuma/RUN_model.zip
 
 Writes benchmarks/results/montezuma_respawn.json.
 """
@@ -38,17 +39,19 @@ from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
 from sb3_prl.core.snapshots import PRLState
 from sb3_prl.core.wrapper import find_prl_wrapper
 from sb3_prl.envs.montezuma import make_montezuma_env
-from sb3_prl.run.script_args import parse_args
 
-RESULTS = Path(__file__).resolve().parent / "results"
-PATH_FILE = Path(__file__).resolve().parents[1] / "tests" / "data" / "montezuma_path.json"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+PATH_FILE = Path(__file__).resolve().parents[2] / "tests" / "data" / "montezuma_path.json"
 RIGHT = 3
 STEPS_AFTER_KEY = 12  # route actions after the key's step: standing on the left platform
 
 
 @dataclass
 class Args:
-    model: str = ""  # a trained PRL model's zip (benchmarks/montezuma.py saves one)
+    model: str = ""  # a trained PRL model's zip (benchmarks/montezuma/montezuma.py saves one)
     games: int = 100  # games per start and policy
     max_steps: int = 1_500  # a game that has not opened a door by then counts as failed
     eps: float = 0.05  # the ε of the noisy policy (a random action at that rate)
@@ -113,7 +116,9 @@ def summary(games: GameEvaluation, plan: Sequence[str]) -> dict[str, Any]:
 def main(args: Args) -> dict[str, Any]:
     torch.set_num_threads(1)
     if not args.model:
-        raise SystemExit("--model: a trained PRL model's zip (benchmarks/montezuma.py saves one)")
+        raise SystemExit(
+            "--model: a trained PRL model's zip (benchmarks/montezuma/montezuma.py saves one)"
+        )
     env = make_env(args)
     model = DQN.load(args.model, device="cpu")
     snapshot, start_plan = respawn_with_key(env, args.seed)
@@ -148,7 +153,8 @@ def main(args: Args) -> dict[str, Any]:
         "settings": {**asdict(args), "out": Path(args.out).name},
         "note": "respawn: restores of one snapshot (key held, 4 lives, just respawned on the "
         "start platform); reset: whole games from real resets; sticky actions on in both",
-        "command": "python benchmarks/montezuma_respawn.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/investigations/montezuma_respawn.py "
+        + " ".join(sys.argv[1:]),
     }
     Path(args.out).write_text(json.dumps(out, indent=2))
     print(f"wrote {args.out}")

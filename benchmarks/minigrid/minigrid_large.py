@@ -13,7 +13,7 @@ observation's memory (``--memory``): ``none`` (EgocentricFeatures alone), ``map`
 an egocentric crop of the map of what was seen so far in the game), ``stack`` (the last
 four feature vectors); see :mod:`sb3_prl.envs.minigrid_memory`.
 
-    python benchmarks/minigrid_large.py --family keycorridor --train S4R3 --test S4R3 \\
+    python benchmarks/minigrid/minigrid_large.py --family keycorridor --train S4R3 --test S4R3 \\
         --method prl-dqn --memory map --steps 300000 --seed 0
 
 Appends one record per (test env id, method, seed) to
@@ -48,7 +48,9 @@ from sb3_prl.envs.minigrid_base import make_base_env
 from sb3_prl.envs.minigrid_doorkey import make_doorkey_prl_env
 from sb3_prl.envs.minigrid_keycorridor import make_keycorridor_prl_env
 from sb3_prl.envs.minigrid_memory import memory_name
-from sb3_prl.run.script_args import parse_args
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
 
 OUT = Path("benchmarks/results/minigrid_large.json")
 
@@ -250,7 +252,7 @@ def main() -> int:
     args = parse_args(Args, description=__doc__)
     torch.set_num_threads(1)
     train_variants = [v for v in args.train.split(",") if v]
-    command = "python benchmarks/minigrid_large.py " + shlex.join(sys.argv[1:])
+    command = "python benchmarks/minigrid/minigrid_large.py " + shlex.join(sys.argv[1:])
     print(
         f"{args.method} ({memory_name(args.memory, args.map_size, args.stack)}) "
         f"on {train_variants}, {args.steps} steps, seed {args.seed}"

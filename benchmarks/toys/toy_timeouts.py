@@ -8,7 +8,7 @@ hyperparameters trains on the PRL env with a subgoal limit short enough to fire
 attempt there ever times out), with the lever off and on, on the same seeds; then
 ``--games`` greedy games from real resets judge each model.
 
-    python benchmarks/toy_timeouts.py
+    python benchmarks/toys/toy_timeouts.py
 
 Writes benchmarks/results/toy_timeouts.json.
 """
@@ -32,9 +32,11 @@ import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
 from sb3_prl.common import contract as keys
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.run.hyperparams import zoo_hyperparams
-from sb3_prl.run.script_args import comma_list, parse_args
 
-RESULTS = Path(__file__).resolve().parent / "results"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import comma_list, parse_args
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
 ENV_ID = "sb3_prl/KeyDoor-PRL-v0"
 
 
@@ -103,7 +105,7 @@ def main(args: Args) -> None:
         summary[str(terminates)] = {str(b): round(m, 3) for b, m in means.items()}
         print(f"{terminates!s:<20}" + "".join(f"{m:>14.0%}" for m in means.values()))
     record = {
-        "command": "python benchmarks/toy_timeouts.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/toys/toy_timeouts.py " + " ".join(sys.argv[1:]),
         "env_id": ENV_ID,
         "args": {k: v for k, v in asdict(args).items() if k != "out"},
         "mean_success": summary,

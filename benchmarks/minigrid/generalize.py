@@ -3,8 +3,8 @@
 The study is :mod:`sb3_prl.studies.generalize` (its docstring says what it measures); this
 script runs it from a source checkout, as ``sb3-prl generalize`` does anywhere::
 
-    python benchmarks/generalize.py --steps 100000      # writes benchmarks/results/
-    python benchmarks/generalize.py --help              # every option
+    python benchmarks/minigrid/generalize.py --steps 100000      # writes benchmarks/results/
+    python benchmarks/minigrid/generalize.py --help              # every option
 
 Every record of the result names the command that made it.
 """
@@ -16,4 +16,4 @@ import sys
 from sb3_prl.studies.generalize import main
 
 if __name__ == "__main__":
-    sys.exit(main(prog="python benchmarks/generalize.py"))
+    sys.exit(main(prog="python benchmarks/minigrid/generalize.py"))

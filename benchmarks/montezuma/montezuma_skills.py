@@ -6,7 +6,7 @@ at that subgoal from the same start (a snapshot of the game where the subgoal's 
 begins on a known route), until its greedy policy succeeds in 90% of attempts or the
 budget runs out. Next to it, a random policy's success from the same start: a skill a
 random policy already solves half the time is cheap, one it never solves is where a
-whole-game learner stalls. Whole games (benchmarks/montezuma.py) mix all of this up.
+whole-game learner stalls. Whole games (benchmarks/montezuma/montezuma.py) mix all of this up.
 
 Where the starts come from. tests/data/montezuma_path.json is a 320-step action path
 that opens a door, deterministic only with sticky actions off; replayed through the PRL
@@ -15,7 +15,7 @@ the plan the left one: a tie), so from the start of ``(move start-platform left-
 a short detour (:data:`LEFT_DOOR_DETOUR`) jumps onto the left ledge and walks to the left
 door instead. Training and
 evaluation must run with sticky actions on (``repeat_action_probability`` 0.25, as
-benchmarks/montezuma.py evaluates), so each env replays the route with ALE's sticky
+benchmarks/montezuma/montezuma.py evaluates), so each env replays the route with ALE's sticky
 actions switched off for the replay only, snapshots every attempt start, and switches
 them back on with a seeded real reset (ALE applies the setting when it loads the ROM).
 An ALE snapshot is the emulator without its random generator, so a restored attempt
@@ -34,11 +34,11 @@ that budget: compare skills under one.
 Output, rewritten after every skill (a crash loses nothing): ``--out`` (JSON, one
 record per skill, with the command) and a CSV beside it. The full run, 19 skills::
 
-    python benchmarks/montezuma_skills.py --skills all
+    python benchmarks/montezuma/montezuma_skills.py --skills all
 
 Random policy only (cheap, a few seconds a skill)::
 
-    python benchmarks/montezuma_skills.py --skills all --random-only \
+    python benchmarks/montezuma/montezuma_skills.py --skills all --random-only \
         --out benchmarks/results/montezuma_skills_random.json
 """
 
@@ -66,9 +66,11 @@ from sb3_prl.core.snapshots import PRLState
 from sb3_prl.core.wrapper import PlannerGuidedWrapper, find_prl_wrapper
 from sb3_prl.envs.montezuma import make_montezuma_env
 from sb3_prl.learn.buffers import DictNStepReplayBuffer
-from sb3_prl.run.script_args import comma_list, parse_args
 
-ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import comma_list, parse_args
+
+ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "benchmarks" / "results"
 PATH_FILE = ROOT / "tests" / "data" / "montezuma_path.json"
 
@@ -395,7 +397,7 @@ def main(args: Args) -> list[dict[str, Any]]:
     eval_starts = skill_starts(eval_env, 10_000 + args.seed)  # its own sticky-action stream
     wanted = args.skills.split(",")
     chosen = range(len(starts)) if "all" in wanted else [int(k) for k in wanted]
-    command = "python benchmarks/montezuma_skills.py " + " ".join(sys.argv[1:])
+    command = "python benchmarks/montezuma/montezuma_skills.py " + " ".join(sys.argv[1:])
     version = source_version()
     records: list[dict[str, Any]] = []
     for k in chosen:

@@ -6,7 +6,7 @@ the subgoal, so the first time that pair repeats in a game the agent is in a cyc
 cannot leave but by a subgoal's step limit, after which the replan asks for the same
 subgoal from a state it has already looped in. (A cycle may span attempts: turning to
 face the key ends one, turning away ends the next.) This
-script trains PRL-DQN the way benchmarks/generalize.py does (or loads a saved model),
+script trains PRL-DQN the way benchmarks/minigrid/generalize.py does (or loads a saved model),
 plays the test layouts greedily and reports, per failed game:
 
 - ``loop``: a state repeated; the cycle's actions (``left,right``:
@@ -18,7 +18,7 @@ plays the test layouts greedily and reports, per failed game:
 The games are played by the package's game loop, :func:`sb3_prl.core.evaluation.evaluate_games`;
 the loop finder is the policy it plays, which watches every state it acts in.
 
-    python benchmarks/doorkey_loops.py --seed 0 --steps 150000 --size 8
+    python benchmarks/investigations/doorkey_loops.py --seed 0 --steps 150000 --size 8
 
 Writes benchmarks/results/doorkey_loops.json (one record per training seed and test
 size) and prints a table of cycle kinds.
@@ -42,7 +42,6 @@ from sb3_prl.common.contract import Predictor
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.core.wrapper import find_prl_wrapper
 from sb3_prl.envs.minigrid_base import LEFT, RIGHT
-from sb3_prl.run.script_args import parse_args
 from sb3_prl.studies.generalize_methods import train_method
 from sb3_prl.studies.generalize_setup import (
     GeneralizeConfig,
@@ -50,6 +49,9 @@ from sb3_prl.studies.generalize_setup import (
     observation_name,
     prl_env,
 )
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
 
 ACTION_NAMES = ("left", "right", "forward", "pickup", "drop", "toggle", "done")
 
@@ -168,7 +170,8 @@ def main(args: Args) -> None:
         "cycle_kinds": dict(kinds.most_common()),
         "loop_subgoals": dict(subgoals.most_common()),
         "games": games,
-        "command": "python benchmarks/doorkey_loops.py " + " ".join(portable_args(sys.argv[1:])),
+        "command": "python benchmarks/investigations/doorkey_loops.py "
+        + " ".join(portable_args(sys.argv[1:])),
     }
     out = Path(args.out)
     records = json.loads(out.read_text()) if out.exists() else []

@@ -3,7 +3,7 @@
 Side by side, the same steps, interleaved (A, B, C, D, then again), each in a process
 of its own on one thread:
 
-- ``benchmark``: benchmarks/montezuma.py with the recipe's settings (no evaluation in
+- ``benchmark``: benchmarks/montezuma/montezuma.py with the recipe's settings (no evaluation in
   the timed part: its ``train_s``);
 - ``train``: ``sb3-prl train --algo prl_dqn --env sb3_prl/MontezumaRevenge-PRL-v0``, as
   a user runs it (checkpoints every 10 minutes, ``check_finite`` on; its ``train_wall_s``);
@@ -14,7 +14,7 @@ of its own on one thread:
 It also times ``check_finite``'s own check on a real observation, per step. Prints a
 table and writes benchmarks/results/train_overhead.json. Run it on a quiet machine::
 
-    python benchmarks/train_overhead.py --steps 30000 --repeats 2
+    python benchmarks/speed/train_overhead.py --steps 30000 --repeats 2
 """
 
 from __future__ import annotations
@@ -29,12 +29,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sb3_prl.run.script_args import parse_args
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "benchmarks" / "results"
 ENV_ID = "sb3_prl/MontezumaRevenge-PRL-v0"
-# zoo_configs/prl_dqn.yml's entry for the env, as benchmarks/montezuma.py's flags.
+# zoo_configs/prl_dqn.yml's entry for the env, as benchmarks/montezuma/montezuma.py's flags.
 RECIPE_FLAGS = [
     "--methods", "prl-eps", "--protocols", "standard", "--gamma", "0.95", "--n-steps", "3",
     "--double-q", "--tau", "0.005", "--target-update-interval", "4", "--timeout-terminates",
@@ -49,7 +50,11 @@ def run_variant(variant: str, steps: int, seed: int, work: Path) -> float:
     """Steps per second of one run's learning, as the run itself timed it."""
     out = work / f"{variant}-{time.monotonic_ns()}"
     if variant == "benchmark":
-        command = [sys.executable, str(ROOT / "benchmarks" / "montezuma.py"), *RECIPE_FLAGS]
+        command = [
+            sys.executable,
+            str(ROOT / "benchmarks" / "montezuma" / "montezuma.py"),
+            *RECIPE_FLAGS,
+        ]
         command += ["--seeds", str(seed), "--steps", str(steps), "--out-dir", str(out)]
         command += ["--eval-freq", str(10 * steps), "--final-eval-games", "2"]
         command += ["--eval-max-game-steps", "50"]
@@ -112,7 +117,7 @@ def main() -> None:
         "ratio_to_benchmark": {v: mean[v] / mean["benchmark"] for v in VARIANTS},
         "check_finite_us_per_step": check_us,
         "check_finite_share_of_a_step": check_us * mean["train"] / 1e6,
-        "command": "python benchmarks/train_overhead.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/speed/train_overhead.py " + " ".join(sys.argv[1:]),
     }
     print(f"\n{'variant':16s} {'steps/s':>8s} {'vs benchmark':>13s}")
     for variant in VARIANTS:

@@ -1,6 +1,6 @@
 """Publish the headline Montezuma model as a Hub folder, offline: models/montezuma-prl-dqn/.
 
-The model is one seed of benchmarks/montezuma.py's run of the shipped recipe: the
+The model is one seed of benchmarks/montezuma/montezuma.py's run of the shipped recipe: the
 Montezuma entry of zoo_configs/prl_dqn.yml under the standard protocol (no restores),
 1M steps, whose five seeds all ended at 100% greedy doors (docs/results.md; the test
 tests/test_montezuma_recipe.py checks that this run built exactly that entry). Its
@@ -12,24 +12,27 @@ can watch it with the default loader::
 
     sb3-prl evaluate models/montezuma-prl-dqn --games 20
 
-Run from the repository root: ``python benchmarks/publish_headline.py`` (about a minute:
+Run from the repository root: ``python benchmarks/montezuma/publish_headline.py`` (about a minute:
 50 greedy games for results.json and one for the video).
 """
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 from sb3_prl.run.config import TrainConfig, apply_zoo_defaults
 from sb3_prl.run.publish import build_model_repo
-from sb3_prl.run.script_args import parse_args
 from sb3_prl.run.sources import ModelSource
 
-ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
+
+ROOT = Path(__file__).resolve().parents[2]
 ENV_ID = "sb3_prl/MontezumaRevenge-PRL-v0"
 VARIANT = "prl-eps+tt+nstep3+ledges+g95+ddqn+polyak+floor01+lin2to1e-4at300k"
-"""benchmarks/montezuma.py's name of the run that trained the shipped recipe."""
+"""benchmarks/montezuma/montezuma.py's name of the run that trained the shipped recipe."""
 SEED = 0
 MODEL = ROOT / f"benchmarks/results/montezuma/{VARIANT}_standard_s{SEED}_model.zip"
 EVAL_GAME_STEPS = 1_500  # a greedy game opens the door in ~210 steps or not at all

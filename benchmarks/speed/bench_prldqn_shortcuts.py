@@ -24,7 +24,7 @@ per environment step (greedy actions: 1 - ε at the recipe's floor of 0.01, wher
 most of a 1M-step run's subgoals are; a stored transition: 1; the others: one
 per gradient step or target update, 1 / ``train_freq`` and 1 / ``target_update_interval``).
 
-    python benchmarks/bench_prldqn_shortcuts.py
+    python benchmarks/speed/bench_prldqn_shortcuts.py
 
 Writes benchmarks/results/prldqn_shortcuts.json.
 """
@@ -50,9 +50,11 @@ from stable_baselines3.common.utils import polyak_update
 import sb3_prl.envs  # noqa: F401  (registers the envs)
 from sb3_prl.learn.dqn import PRLDQN
 from sb3_prl.run.hyperparams import zoo_hyperparams
-from sb3_prl.run.script_args import parse_args
 
-RESULTS = Path(__file__).resolve().parent / "results"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
 ENV_ID = "sb3_prl/MontezumaRevenge-PRL-v0"
 
 
@@ -234,7 +236,7 @@ def main(args: Args) -> None:
             f"{row['share_of_env_step']:>8.1%}"
         )
     record = {
-        "command": "python benchmarks/bench_prldqn_shortcuts.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/speed/bench_prldqn_shortcuts.py " + " ".join(sys.argv[1:]),
         "settings": asdict(args),
         "machine": "shared: other processes ran on the same cores; the A/B pairs share each round",
         "torch_threads": th.get_num_threads(),

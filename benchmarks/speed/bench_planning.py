@@ -12,7 +12,7 @@ random symbolic walks from the problem's initial state:
 The wrapper's overhead is measured side by side with the raw key-door env, random
 actions, interleaved repeats; the ratio is what to compare across machines.
 
-Run: ``python benchmarks/bench_planning.py`` (writes benchmarks/results/planning.json).
+Run: ``python benchmarks/speed/bench_planning.py`` (writes benchmarks/results/planning.json).
 """
 
 from __future__ import annotations
@@ -37,9 +37,11 @@ from sb3_prl.planning import (
     PyperplanPlanner,
     State,
 )
-from sb3_prl.run.script_args import parse_args
 
-RESULTS = Path(__file__).resolve().parent / "results"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 
 @dataclass
@@ -183,7 +185,7 @@ def main(args: Args) -> None:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     record = {
-        "command": "python benchmarks/bench_planning.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/speed/bench_planning.py " + " ".join(sys.argv[1:]),
         "args": {k: v for k, v in asdict(args).items() if k != "out"},
         "python": platform.python_version(),
         "machine": platform.machine(),

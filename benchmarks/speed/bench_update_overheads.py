@@ -19,7 +19,7 @@ Two measurements, each alone on one torch thread, interleaved rounds, the median
   weights to the bit after ``--adam-steps`` steps (only bit-identical variants can
   replace the default without new seeds).
 
-    python benchmarks/bench_update_overheads.py
+    python benchmarks/speed/bench_update_overheads.py
 
 Writes benchmarks/results/update_overheads.json.
 """
@@ -42,9 +42,11 @@ from bench_throughput import build  # run as a script, this folder is on sys.pat
 from stable_baselines3 import DQN
 
 from sb3_prl.learn import buffers
-from sb3_prl.run.script_args import parse_args
 
-RESULTS = Path(__file__).resolve().parent / "results"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 
 @dataclass
@@ -188,7 +190,7 @@ def main(args: Args) -> None:
         same = "same weights" if row["same_weights_as_default"] else "other weights"
         print(f"{'Adam ' + name + ' (' + same + ')':<44}{row['step_us']:>8.1f}")
     record = {
-        "command": "python benchmarks/bench_update_overheads.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/speed/bench_update_overheads.py " + " ".join(sys.argv[1:]),
         "mode_switches_us_per_gradient_step": switches,
         **replay,
         "adam_step_us": adam,

@@ -1,7 +1,7 @@
 """The command line of a script from a dataclass of its settings: one option a field.
 
 CleanRL's way (tyro's, without the dependency: the GPU runs of
-benchmarks/montezuma_pixels_gpu.sh install only the wheels they carry): a script declares
+benchmarks/montezuma/montezuma_pixels_gpu.sh install only the wheels they carry): a script declares
 its settings as a dataclass, so a reader sees each setting, its type and its default in
 one place, and the command line follows from it::
 

@@ -1,6 +1,6 @@
 """Which skill breaks when a Montezuma greedy curve dips, and when? Replays kept models.
 
-``benchmarks/montezuma.py --keep-eval-models`` saves the model at every point of the
+``benchmarks/montezuma/montezuma.py --keep-eval-models`` saves the model at every point of the
 greedy curve (``<run>_models/step_<N>.zip``). This script plays ``--games`` greedy games
 from real resets with each of them (sticky actions on, the curve's 1,500-step cap, the
 eval stream's seed) and reports, per model, the door rate and the greedy success per
@@ -10,7 +10,8 @@ It replays ``prl-eps`` runs on the RAM observation with montezuma.py's default
 evaluation settings (sticky actions 0.25, frameskip 4, 200-step subgoals, 1,500-step
 games); ``--seed`` is the eval stream's, 10,000 + the run's seed in montezuma.py.
 
-    python benchmarks/montezuma_dips.py --run prl-eps+tt+nstep3+ledges+g95_standard_s0
+    python benchmarks/investigations/montezuma_dips.py \
+        --run prl-eps+tt+nstep3+ledges+g95_standard_s0
 
 Writes benchmarks/results/montezuma_dips_<run>.json and prints a table.
 """
@@ -28,9 +29,11 @@ import torch
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.montezuma import make_montezuma_env
 from sb3_prl.learn.dqn import PRLDQN
-from sb3_prl.run.script_args import parse_args
 
-RESULTS = Path(__file__).resolve().parent / "results"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
+from script_args import parse_args
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 
 @dataclass
@@ -99,7 +102,7 @@ def main(args: Args) -> None:
             flush=True,
         )
     record = {
-        "command": "python benchmarks/montezuma_dips.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/investigations/montezuma_dips.py " + " ".join(sys.argv[1:]),
         "run": args.run,
         "games": args.games,
         "rows": rows,
