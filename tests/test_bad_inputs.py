@@ -3,6 +3,7 @@ from deep inside, and a bug is never mistaken for bad input."""
 
 from __future__ import annotations
 
+import re
 import sys
 import textwrap
 import time
@@ -174,6 +175,124 @@ def test_a_file_that_is_no_pddl_is_named_but_never_quoted(tmp_path: Path) -> Non
     binary.write_bytes(b"PK\x03\x04\xff\xfe" + bytes(range(256)))
     with pytest.raises(PDDLError, match=r"model.zip: not UTF-8 text \(byte 4\): not a PDDL"):
         GroundedTask(binary, PROBLEM)
+
+
+# ---------------------------------------------------------------- grounding size
+MONTEZUMA_DOMAIN, MONTEZUMA_PROBLEM = domain_files("montezuma")
+# 140 bytes: five parameters over Montezuma's 15 places, 759,375 ground actions, which
+# pyperplan built in 41 s and 1.5 GB.
+WARP = (
+    "(:action warp :parameters (?a ?b ?c ?d ?e - place)"
+    " :precondition (at ?a) :effect (and (at ?e) (not (at ?a))))"
+)
+
+
+def _with_action(domain: Path, action: str, out: Path) -> Path:
+    text = domain.read_text().rstrip()
+    return _write(out, f"{text[:-1]}\n  {action})\n")
+
+
+def test_one_more_action_that_would_ground_for_a_minute_is_refused_before_grounding(
+    tmp_path: Path,
+) -> None:
+    domain = _with_action(MONTEZUMA_DOMAIN, WARP, tmp_path / "domain.pddl")
+    began = time.perf_counter()
+    with pytest.raises(PDDLError) as error:
+        GroundedTask(domain, MONTEZUMA_PROBLEM)
+    assert time.perf_counter() - began < 2
+    assert str(error.value) == (
+        f"{MONTEZUMA_PROBLEM}: action warp of domain.pddl would ground into up to 759,375 "
+        "actions (15 x 15 x 15 x 15 x 15 objects for its parameters): 759,842 ground actions "
+        "in all, over the limit of 300,000 (sb3_prl.planning.grounding_size.MAX_GROUND_ACTIONS)"
+        "; refused before grounding"
+    )
+
+
+def _with_unused_objects(problem: Path, kind: str, out: Path) -> Path:
+    # Scaled down from 110,000 unused places (770 kB), which pyperplan tested against
+    # move's static (adjacent ?from ?to) for 59 s; move alone would have 12 billion.
+    unused = " ".join(f"nowhere-{i}" for i in range(1_000))
+    return _write(out, problem.read_text().replace("(:objects", f"(:objects {unused} - {kind}"))
+
+
+def test_many_unused_objects_are_counted_before_grounding(tmp_path: Path) -> None:
+    problem = _with_unused_objects(MONTEZUMA_PROBLEM, "place", tmp_path / "problem.pddl")
+    with pytest.raises(PDDLError) as error:
+        GroundedTask(MONTEZUMA_DOMAIN, problem)
+    assert str(error.value).startswith(
+        f"{problem}: action move of domain.pddl would ground into up to 1,030,225 actions "
+        "(1,015 x 1,015 objects for its parameters): "
+    )
+
+
+def test_the_wrapper_refuses_it_with_the_planning_layers_pddl_error(tmp_path: Path) -> None:
+    problem = _with_unused_objects(PROBLEM, "cell", tmp_path / "problem.pddl")
+    with pytest.raises(PDDLError, match=r"action move of domain.pddl would ground into up to "):
+        PlannerGuidedWrapper(KeyDoorEnv(), DOMAIN, problem, keydoor_atoms)
+
+
+@pytest.mark.parametrize(
+    ("limit", "value", "message"),
+    [
+        (
+            "MAX_GROUND_ACTIONS",
+            900,
+            "action move of domain.pddl would ground into up to 441 actions (21 x 21 objects "
+            "for its parameters): 903 ground actions in all, over the limit of 900",
+        ),
+        (
+            "MAX_GROUND_ATOMS",
+            4_000,
+            "action open of domain.pddl would ground into up to 441 actions (21 x 21 objects "
+            "for its parameters) of 5 atoms each: 4,053 atoms in all, over the limit of 4,000",
+        ),
+        (
+            "MAX_STATIC_TESTS",
+            16_000,
+            "action open of domain.pddl would test 63 objects against its static "
+            "preconditions, each a regex (worth 100 matches) over the 57 facts of the :init: "
+            "16,485 fact matches in all, over the limit of 16,000",
+        ),
+    ],
+    ids=["ground-actions", "atoms", "static-tests"],
+)
+def test_each_grounding_limit_names_the_largest_action(
+    monkeypatch: pytest.MonkeyPatch, limit: str, value: int, message: str
+) -> None:
+    from sb3_prl.planning import grounding_size
+
+    monkeypatch.setattr(grounding_size, limit, value)
+    with pytest.raises(PDDLError) as error:
+        GroundedTask(DOMAIN, PROBLEM)
+    assert str(error.value) == (
+        f"{PROBLEM}: {message} (sb3_prl.planning.grounding_size.{limit}); refused before grounding"
+    )
+
+
+def test_a_grounding_past_its_time_stops_naming_the_action_it_was_on(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from sb3_prl.planning import grounding_size
+
+    ground_action = grounding._ground_action
+
+    def slow(action: Any, *args: Any) -> Any:
+        operators = ground_action(action, *args)
+        if action.name == "move":
+            time.sleep(0.2)  # as if its grid were far larger
+        return operators
+
+    monkeypatch.setattr(grounding, "_ground_action", slow)
+    monkeypatch.setattr(grounding_size, "MAX_GROUNDING_SECONDS", 0.1)
+    with pytest.raises(PDDLError) as error:
+        GroundedTask(DOMAIN, PROBLEM)
+    assert re.fullmatch(
+        rf"{re.escape(str(PROBLEM))}: grounding ran 0\.\d s, past the limit of 0\.1 s "
+        r"\(sb3_prl\.planning\.grounding_size\.MAX_GROUNDING_SECONDS\), at action move",
+        str(error.value),
+    ), error.value
+    monkeypatch.setattr(grounding_size, "MAX_GROUNDING_SECONDS", 30.0)
+    assert len(GroundedTask(DOMAIN, PROBLEM).actions) == 75  # in time: grounded whole
 
 
 # ---------------------------------------------------------------- atoms()

@@ -20,6 +20,7 @@ from numpy.testing._private.utils import runstring
 from tampering import MARKER, Raw, edit_data, tamper
 
 from sb3_prl.common.errors import ConfigError
+from sb3_prl.planning import PDDLError
 from sb3_prl.planning.domains import domains_root
 from sb3_prl.run.cli import main
 from sb3_prl.run.publish import build_model_repo, load_published
@@ -191,6 +192,48 @@ def test_a_config_cannot_write_over_your_files(
     assert any("['monitor_file'] name files and are ignored" in str(w.message) for w in recwarn)
 
 
+@pytest.mark.parametrize("name", ["victim", ""])
+def test_a_monitor_file_with_no_slash_or_suffix_is_a_file_too(
+    folder: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    recwarn: pytest.WarningsRecorder,
+    name: str,
+) -> None:
+    # SB3's Monitor writes "victim" as ./victim.monitor.csv, and "" as ./.monitor.csv
+    here = tmp_path / "here"
+    here.mkdir()
+    monkeypatch.chdir(here)
+    yours = here / f"{name}.monitor.csv"
+    yours.write_text("my results\n")
+    _edit_config(folder, env_kwargs={"monitor_file": name})
+    assert main(["evaluate", str(folder), "--games", "1"]) == 0
+    assert yours.read_text() == "my results\n"
+    assert [p.name for p in here.iterdir()] == [yours.name]
+    assert any("['monitor_file'] name files and are ignored" in str(w.message) for w in recwarn)
+
+
+def test_every_file_kwarg_is_dropped_at_any_depth_and_in_any_case() -> None:
+    from sb3_prl.run.safe_load import confine_env_kwargs
+
+    kwargs = {
+        "max_steps": 50,
+        "Monitor_File": "victim",
+        "video_folder": ".",
+        "wrapper_kwargs": {"cache_size": 8, "log_dir": "logs"},
+        "domain": "taxi",  # a bundled domain's name, not a file
+        "problem": None,  # the default
+    }
+    kept, dropped = confine_env_kwargs(kwargs, "them")
+    assert kept == {
+        "max_steps": 50,
+        "wrapper_kwargs": {"cache_size": 8},
+        "domain": "taxi",
+        "problem": None,
+    }
+    assert dropped == ["Monitor_File", "video_folder", "wrapper_kwargs.log_dir"]
+
+
 def test_a_planner_command_in_a_config_is_refused(
     folder: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -323,6 +366,25 @@ def test_an_oversized_data_entry_is_refused_unread(
     _refused_both_ways(folder, r"its 'data' entry is 17,\d{3},\d{3} bytes, over the", capsys)
 
 
+@pytest.mark.parametrize(
+    ("data", "cause"),
+    [
+        (b"[" * 100_000, r"nests deeper than Python's JSON parser can read"),
+        (b"[]", r"is a JSON list, not an object"),
+    ],
+    ids=["nested", "no-object"],
+)
+def test_a_data_entry_that_is_no_json_object_is_one_line(
+    folder: Path, capsys: pytest.CaptureFixture[str], data: bytes, cause: str
+) -> None:
+    edited = folder / "edited.zip"
+    with zipfile.ZipFile(folder / "model.zip") as source, zipfile.ZipFile(edited, "w") as target:
+        for item in source.infolist():
+            target.writestr(item, data if item.filename == "data" else source.read(item))
+    edited.replace(folder / "model.zip")
+    _refused_both_ways(folder, rf"model.zip: .*its 'data' entry {cause}", capsys)
+
+
 @pytest.mark.parametrize("where", ["inside", "beside"])
 def test_loading_from_inside_the_folder_takes_it_off_the_import_path(
     folder: Path,
@@ -428,6 +490,75 @@ def test_an_oversized_config_is_refused(folder: Path, capsys: pytest.CaptureFixt
     with (folder / "config.yml").open("a") as config:
         config.write("# padding\n" * 120_000)
     _refused_both_ways(folder, r"config.yml: 1,\d{3},\d{3} bytes, over the 1,000,000", capsys)
+
+
+def test_a_deeply_nested_config_value_is_one_line_naming_its_key(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # 11 kB of brackets: PyYAML composes by recursion, and ended in a RecursionError
+    text = (folder / "config.yml").read_text()
+    nested = "env_wrapper: " + "[" * 5_000 + "]" * 5_000
+    (folder / "config.yml").write_text(re.sub(r"^env_wrapper: .*$", nested, text, flags=re.M))
+    began = time.perf_counter()
+    err = _refused_both_ways(
+        folder,
+        r"config.yml: not YAML that can be read safely: env_wrapper nests deeper than the "
+        r"limit of 64 levels \(sb3_prl.run.zoo_files.MAX_YAML_DEPTH\)",
+        capsys,
+    )
+    assert "config.yml" in err and time.perf_counter() - began < 10
+
+
+@pytest.mark.parametrize(
+    ("text", "cause"),
+    [
+        ("{", r"not JSON: Expecting property name enclosed in double quotes: line 1 column 2"),
+        ("[" * 100_000, r"nests deeper than Python's JSON parser can read"),
+        ("[1, 2]", r"expected a JSON object \(an evaluation\), got list"),
+    ],
+    ids=["truncated", "nested", "no-object"],
+)
+def test_a_bad_results_json_is_one_line(
+    folder: Path, capsys: pytest.CaptureFixture[str], text: str, cause: str
+) -> None:
+    (folder / "results.json").write_text(text)
+    _refused_both_ways(folder, rf"results.json: {cause}", capsys)
+
+
+def test_an_oversized_results_json_is_refused_unread(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # 120 MB (sparse: no disk written) that json.loads would have read whole: 17 s, 840 MB
+    with (folder / "results.json").open("r+b") as results:
+        results.truncate(120_000_000)
+    began = time.perf_counter()
+    _refused_both_ways(
+        folder, r"results.json: 120,000,000 bytes, over the 4,000,000 .* refused unread", capsys
+    )
+    assert time.perf_counter() - began < 10
+
+
+def test_a_domain_too_big_to_ground_is_one_line_before_grounding(
+    folder: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # One more action of 140 bytes: four parameters over Taxi's 25 cells are 390,625
+    # ground actions, which pyperplan built for 10 s into a gigabyte (five: for minutes).
+    warp = (
+        "(:action warp :parameters (?a ?b ?c ?d - cell)"
+        " :precondition (taxi-at ?a) :effect (and (taxi-at ?d) (not (taxi-at ?a))))"
+    )
+    text = (folder / "domain.pddl").read_text().rstrip()
+    assert text.endswith(")")
+    (folder / "domain.pddl").write_text(text[:-1] + warp + ")\n")
+    began = time.perf_counter()
+    with pytest.raises(PDDLError, match=r"action warp of domain.pddl would ground into up to"):
+        load_published(folder)
+    assert main(["evaluate", str(folder), "--games", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert "390,625 actions (25 x 25 x 25 x 25 objects for its parameters)" in err
+    assert "(sb3_prl.planning.grounding_size.MAX_GROUND_ACTIONS)" in err
+    assert time.perf_counter() - began < 10
 
 
 def test_a_prldqn_zip_with_an_n_step_buffer_loads_safely_and_names_its_algo(

@@ -20,6 +20,7 @@ from pyperplan.pddl.pddl import Problem
 from pyperplan.task import Task
 
 from sb3_prl.planning.errors import AtomsError, PDDLError, UnknownFactError
+from sb3_prl.planning.grounding_size import TimedActions, check_grounding_size
 from sb3_prl.planning.pddl_text import (
     PARSE_ERRORS,
     check_text,
@@ -149,13 +150,22 @@ class GroundedTask:
         self.predicates = {
             name: len(p.signature) for name, p in self.problem.domain.predicates.items()
         }
+        # Counted first, timed while it runs: a task that would ground for minutes into
+        # gigabytes (a tampered download's) is one line naming its action instead.
+        check_grounding_size(self.problem, self.domain_file, self.problem_file)
+        domain = self.problem.domain
+        actions, domain.actions = domain.actions, TimedActions(domain.actions, self.problem_file)
         try:
             # Irrelevant operators are kept: the wrapper compares observed states with the
             # plan's predictions, so every effect must be modelled, relevant or not.
             task = grounding.ground(self.problem, remove_irrelevant_operators=False)
+        except PDDLError:
+            raise
         except _GROUNDING_ERRORS as error:
             cause = without_content(f"grounding failed: {error}")
             raise PDDLError(self.problem_file, cause) from error
+        finally:
+            domain.actions = actions
         self.facts: tuple[str, ...] = tuple(sorted(task.facts))
         self.fact_index = {fact: i for i, fact in enumerate(self.facts)}
         self.goal: State = frozenset(task.goals)

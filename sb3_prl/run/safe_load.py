@@ -224,50 +224,49 @@ def import_module_of(text: str) -> str | None:
 
 # Env kwargs that name files: a config from elsewhere may not make sb3-prl write there
 # (a monitor CSV over one of yours) or read from there (a domain outside its folder).
-_PATH_KWARGS = ("monitor_file", "domain", "problem", "video_folder", "video_path", "log_dir")
+# Any value of one is a file, however it is spelled: SB3's Monitor makes "victim" into
+# ./victim.monitor.csv and "" into ./.monitor.csv, so none is kept (but None, the
+# default, and a bundled domain's name, which is no file).
+_FILE_KWARGS = ("monitor_file", "domain", "problem", "video_folder", "video_path", "log_dir")
+_FILE_SUFFIXES = ("_file", "_files", "_filename", "_path", "_paths", "_dir", "_folder")
+_FILE_NAMES = ("file", "filename", "path", "folder", "directory", "dir")
 
 
-def _is_path(value: Any) -> bool:
-    """A value that names a file rather than a bundled thing (``domain: keydoor``)."""
-    if not isinstance(value, str):
-        return value is not None and hasattr(value, "__fspath__")
-    return any(c in value for c in "/\\~") or Path(value).suffix != "" or value in (".", "..")
+def _names_file(key: str) -> bool:
+    """Whether an env kwarg called ``key`` takes a file or folder, in any case."""
+    name = str(key).lower()
+    return name in _FILE_KWARGS or name in _FILE_NAMES or name.endswith(_FILE_SUFFIXES)
 
 
 def confine_env_kwargs(kwargs: Mapping[str, Any], source: str) -> tuple[dict[str, Any], list[str]]:
     """A downloaded config's env kwargs, with every file it names dropped.
 
-    Returns the kwargs and the names dropped (to say so). A published folder brings its
-    own PDDL files, and its monitor and videos go where the user says, so nothing a
-    path in the config would do is needed. A planner ``command`` runs a program:
-    refused, as is anything :func:`confine_env_kwargs` cannot read.
+    Returns the kwargs and the names dropped (to say so; a nested one as
+    ``wrapper_kwargs.monitor_file``). A published folder brings its own PDDL files, and
+    its monitor and videos go where the user says, so nothing a file kwarg in the config
+    would do is needed. Mappings inside (``env_kwargs``, ``wrapper_kwargs``,
+    ``ale_kwargs``...) are confined alike. A planner ``command`` runs a program: refused.
 
     :raises UntrustedModelError: for a planner command.
     """
     kept: dict[str, Any] = {}
     dropped: list[str] = []
     for key, value in kwargs.items():
-        if (key in _PATH_KWARGS or key.endswith(("_file", "_path", "_dir"))) and _is_path(value):
-            dropped.append(key)
+        if key in ("domain", "problem") and isinstance(value, str) and value in bundled_domains():
+            kept[key] = value  # a bundled domain's name, not a file (".netrc" is one)
             continue
-        if key in ("domain", "problem") and isinstance(value, str):
-            # A bare name other than a bundled domain's is a file in the current
-            # folder (".netrc" has no suffix): dropped like any other path.
-            if value in bundled_domains():
-                kept[key] = value
-            else:
-                dropped.append(key)
+        if _names_file(key) and value is not None:
+            dropped.append(str(key))
             continue
         if key == "planner_kwargs" and isinstance(value, Mapping) and "command" in value:
             raise UntrustedModelError(
                 f"{source}: env_kwargs.planner_kwargs.command={value['command']!r} would run "
                 f"that program: refused from a model you did not make; {TRUST_HINT}"
             )
-        kept[key] = (
-            dict(confine_env_kwargs(value, source)[0])
-            if key == "env_kwargs" and (isinstance(value, Mapping))
-            else value
-        )
+        if isinstance(value, Mapping):
+            value, inner = confine_env_kwargs(value, source)
+            dropped += [f"{key}.{name}" for name in inner]
+        kept[key] = value
     return kept, dropped
 
 
@@ -416,6 +415,12 @@ def serialized_entries(path: Path) -> dict[str, bytes]:
         data = json.loads(text)
     except json.JSONDecodeError as error:
         raise ValueError(f"its 'data' entry is not JSON: {error}") from error
+    except RecursionError:
+        raise ValueError(
+            "its 'data' entry nests deeper than Python's JSON parser can read"
+        ) from None
+    if not isinstance(data, dict):
+        raise ValueError(f"its 'data' entry is a JSON {type(data).__name__}, not an object")
     entries = {}
     for key, item in data.items():
         if isinstance(item, dict) and ":serialized:" in item:

@@ -76,8 +76,7 @@ def _train_folder(folder: Path, model_zip: Path | None, imports: ImportPolicy) -
             else ""
         )
         raise FileNotFoundError(f"{zip_path} not found: the run did not finish{hint}")
-    results_file = folder / "results.json"
-    results = json.loads(results_file.read_text()) if results_file.is_file() else None
+    results = read_results(folder / "results.json")
     # Either file (or a link in its place) makes it a published folder: one without the
     # other is an error then, not a silent fall-back to the bundled domain.
     published = any(
@@ -93,6 +92,49 @@ def _train_folder(folder: Path, model_zip: Path | None, imports: ImportPolicy) -
         results=results,
         imports=imports,
     )
+
+
+MAX_RESULTS_BYTES = 4_000_000
+"""The largest results.json read: an evaluation of 50 games is 2 kB, of 100,000 games
+about 4 MB. A bigger one is refused unread (a 120 MB one took 17 s and 840 MB)."""
+
+
+def read_results(path: Path) -> dict[str, Any] | None:
+    """A run's or a published folder's results.json (None if it has none), read within
+    :data:`MAX_RESULTS_BYTES`.
+
+    :raises ConfigError: for a file too large (checked before it is read), not JSON,
+        nested too deeply for Python's parser, or not an object.
+    """
+    if not path.is_file():
+        return None
+    size = path.stat().st_size
+    if size > MAX_RESULTS_BYTES:
+        raise ConfigError(
+            f"{path}: {size:,} bytes, over the {MAX_RESULTS_BYTES:,} a results.json may hold "
+            "(sb3_prl.run.sources.MAX_RESULTS_BYTES): refused unread"
+        )
+    try:
+        with path.open("rb") as file:
+            data = file.read(MAX_RESULTS_BYTES + 1)  # no further, should it grow meanwhile
+        if len(data) > MAX_RESULTS_BYTES:
+            raise ConfigError(
+                f"{path}: over the {MAX_RESULTS_BYTES:,} bytes a results.json may hold"
+            )
+        results = json.loads(data)
+    except json.JSONDecodeError as error:
+        raise ConfigError(f"{path}: not JSON: {error}") from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {error.start}): not JSON") from None
+    except RecursionError:
+        raise ConfigError(
+            f"{path}: nests deeper than Python's JSON parser can read (sb3-prl writes 3 levels)"
+        ) from None
+    if not isinstance(results, dict):
+        raise ConfigError(
+            f"{path}: expected a JSON object (an evaluation), got {type(results).__name__}"
+        )
+    return results
 
 
 def _zoo_folder(folder: Path, model_zip: Path | None, imports: ImportPolicy) -> ModelSource:

@@ -53,15 +53,20 @@ def zoo_configs_root() -> Path:
 # laughs" of nested aliases expands to gigabytes once walked) with one line.
 MAX_YAML_BYTES = 1_000_000
 MAX_YAML_ALIASES = 32  # the shipped zoo_configs use 3; a bomb needs hundreds
+# PyYAML composes a node by recursion, a few frames per level: 5,000 "[" (10 kB) end in a
+# RecursionError. The shipped zoo_configs nest 6 levels.
+MAX_YAML_DEPTH = 64
 
 
 class _ZooLoader(yaml.SafeLoader):
-    """SafeLoader plus the two Python tags rl-zoo writes (OrderedDict and tuple), and a
-    limit on aliases."""
+    """SafeLoader plus the two Python tags rl-zoo writes (OrderedDict and tuple), and
+    limits on aliases and on nesting."""
 
     def __init__(self, stream: str) -> None:
         super().__init__(stream)
         self.aliases = 0
+        self.depth = 0
+        self.key = ""  # the top-level key being read, to name in an error
 
     def compose_node(self, parent: yaml.Node | None, index: Any) -> yaml.Node:
         if self.check_event(yaml.AliasEvent):
@@ -70,7 +75,18 @@ class _ZooLoader(yaml.SafeLoader):
                 raise yaml.YAMLError(
                     f"more than {MAX_YAML_ALIASES} aliases (*name): refused, as an alias bomb"
                 )
-        return super().compose_node(parent, index)
+        if self.depth == 1 and isinstance(index, yaml.ScalarNode):
+            self.key = str(index.value)
+        if self.depth >= MAX_YAML_DEPTH:
+            raise yaml.YAMLError(
+                f"{self.key or 'the document'} nests deeper than the limit of "
+                f"{MAX_YAML_DEPTH} levels (sb3_prl.run.zoo_files.MAX_YAML_DEPTH)"
+            )
+        self.depth += 1
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
 
 
 def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
