@@ -15,9 +15,7 @@ from typing import Any
 
 from sb3_prl.common.errors import CheckpointWriteError, ConfigError, TrainingStopped
 from sb3_prl.planning import GroundedTask, PlanningError, make_planner
-
-DEFAULT_EVAL_GAMES = 50  # train, evaluate and publish (sb3_prl.run.config.DEFAULT_EVAL_GAMES)
-DEFAULT_EVAL_FREQ_GAMES = 10  # sb3_prl.run.config's, as above: the CLI loads no torch to say it
+from sb3_prl.run.defaults import DEFAULT_EVAL_FREQ_GAMES, DEFAULT_EVAL_GAMES
 
 
 def _json_arg(text: str) -> dict:

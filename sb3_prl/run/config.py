@@ -15,12 +15,11 @@ from typing import Any
 from gymnasium import spaces
 
 from sb3_prl.common.errors import ConfigError
+from sb3_prl.run.defaults import DEFAULT_EVAL_FREQ_GAMES, DEFAULT_EVAL_GAMES
 from sb3_prl.run.hyperparams import zoo_hyperparams
 from sb3_prl.run.zoo_files import VEC_ONLY_KEYS, read_yaml, split_entry, zoo_entry
 
 DEFAULT_STEPS = 10_000
-DEFAULT_EVAL_GAMES = 50  # train, evaluate and publish alike
-DEFAULT_EVAL_FREQ_GAMES = 10  # each evaluation during training (--eval-freq)
 
 # The key-door entry of zoo_configs/dqn.yml, as constructor arguments (tests, benchmarks).
 KEYDOOR_DQN: dict[str, Any] = zoo_hyperparams("sb3_prl/KeyDoor-PRL-v0", "dqn")

@@ -38,7 +38,7 @@ from tqdm.auto import tqdm
 from sb3_prl.common.errors import ConfigError
 from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
 from sb3_prl.core.wrapper import find_prl_wrapper
-from sb3_prl.run.config import DEFAULT_EVAL_GAMES
+from sb3_prl.run.defaults import DEFAULT_EVAL_GAMES
 from sb3_prl.run.sources import ModelSource, open_model_source
 from sb3_prl.run.video import VideoRecorder
 
@@ -88,7 +88,7 @@ def build_model_repo(
     """Build the model repository folder for ``run_dir``; returns its path.
 
     :param n_games: None: the run's own evaluation (``sb3-prl train``'s results.json) if
-        it has one, else :data:`~sb3_prl.run.config.DEFAULT_EVAL_GAMES` games played here;
+        it has one, else :data:`~sb3_prl.run.defaults.DEFAULT_EVAL_GAMES` games played here;
         a number: that many games played here (seeds 0...).
     :param source: the model, if ``run_dir`` is not enough to say (a bare zip and its env).
     :param trust: load the zip the SB3 way, unpickling its entries.

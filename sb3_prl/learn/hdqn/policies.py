@@ -47,7 +47,6 @@ from sb3_prl.common import contract as keys
 
 Heads = Literal["single", "per_subgoal"]
 HEADS: tuple[str, ...] = ("single", "per_subgoal")
-GOAL_KEYS: tuple[str, ...] = (keys.OBSERVATION, keys.ACHIEVED_GOAL, keys.DESIRED_GOAL)
 META_KEYS: tuple[str, ...] = (keys.OBSERVATION, keys.ACHIEVED_GOAL)
 MASK_KEY = "subgoal_mask"
 
@@ -59,11 +58,12 @@ def check_goal_space(observation_space: spaces.Space) -> spaces.Dict:
         expected one, and a wrong space would otherwise fail deep inside torch.
     """
     if not isinstance(observation_space, spaces.Dict) or set(observation_space.spaces) != set(
-        GOAL_KEYS
+        keys.GOAL_KEYS
     ):
         raise ValueError(
             "HDQNPolicy needs a Dict observation space with exactly the keys "
-            f"{list(GOAL_KEYS)} (wrap the env in PlannerGuidedWrapper); got {observation_space}"
+            f"{list(keys.GOAL_KEYS)} (wrap the env in PlannerGuidedWrapper); "
+            f"got {observation_space}"
         )
     achieved, desired = observation_space[keys.ACHIEVED_GOAL], observation_space[keys.DESIRED_GOAL]
     if not (isinstance(achieved, spaces.Box) and isinstance(desired, spaces.Box)):
