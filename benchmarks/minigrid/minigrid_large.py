@@ -52,7 +52,7 @@ from sb3_prl.envs.minigrid_memory import memory_name
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
 from script_args import parse_args
 
-OUT = Path("benchmarks/results/minigrid_large.json")
+OUT = Path(__file__).resolve().parents[1] / "results" / "minigrid_large.json"
 
 # The zero-shot study's DQN settings (docs/results.md), for every DQN method here.
 DQN_PARAMS: dict[str, Any] = {
@@ -222,7 +222,7 @@ def plot(family: str, out: Path = OUT) -> Path:
 
     records = [r for r in json.loads(out.read_text()) if r["family"] == family]
     tests = sorted({r["test"] for r in records})
-    fig, axes = plt.subplots(1, len(tests), figsize=(5 * len(tests), 4), squeeze=False)
+    fig, axes = plt.subplots(1, len(tests), figsize=(max(6, 5 * len(tests)), 4.5), squeeze=False)
     for axis, test in zip(axes[0], tests, strict=True):
         for r in (r for r in records if r["test"] == test):
             label = f"{r['method']} {r['memory']} s{r['seed']}" + (" (0-shot)" * r["zero_shot"])
@@ -241,8 +241,8 @@ def plot(family: str, out: Path = OUT) -> Path:
             )
         axis.set(title=test, xlabel="agent steps", ylabel="success", ylim=(-0.02, 1.02))
         axis.legend(fontsize=6)
-    fig.suptitle("lines: last 100 training games; dots: greedy on 100 unseen layouts")
-    fig.tight_layout()
+    fig.suptitle("lines: last 100 training games; dots: greedy on 100 unseen layouts", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
     path = out.with_name(f"minigrid_large_{family}.png")
     fig.savefig(path, dpi=90)
     return path
