@@ -16,8 +16,8 @@ from sb3_prl.envs.montezuma import (
     _import_ale,
     make_montezuma_base_env,
     make_montezuma_env,
-    make_pixel_detector,
 )
+from sb3_prl.envs.montezuma_pixels import MontezumaPixelAtoms, make_pixel_detector
 
 _import_ale()
 
@@ -50,7 +50,9 @@ def test_the_first_frame_of_a_step_shows_where_the_ram_left_the_player() -> None
     """The screen is drawn before a frame's update: the first frame of a step shows the
     state that the RAM had at the end of the step before (the sprite estimate is the RAM
     position plus 0 or 0.5 in x, minus 0 or 0.5 in y); the last frame lags it."""
-    env = make_montezuma_base_env("ram", repeat_action_probability=0.0, first_frames=True)
+    env = make_montezuma_base_env(
+        "ram", ale_kwargs={"repeat_action_probability": 0.0}, first_frames=True
+    )
     env.reset(seed=0)
     ale, frames, detector = env.unwrapped.ale, first_frames_of(env), make_pixel_detector()
     assert frames is not None
@@ -121,12 +123,15 @@ def test_a_skip_that_is_not_a_whole_number_of_frames_is_refused(skip: object) ->
 
 def test_first_frames_need_a_fixed_frameskip() -> None:
     with pytest.raises(ValueError, match="fixed frameskip"):
-        make_montezuma_base_env("ram", first_frames=True, frameskip=(2, 5))
-    assert make_montezuma_base_env("ram", first_frames=True, frameskip=np.int64(3)).skip == 3
+        make_montezuma_base_env("ram", first_frames=True, ale_kwargs={"frameskip": (2, 5)})
+    skip = make_montezuma_base_env("ram", first_frames=True, ale_kwargs={"frameskip": np.int64(3)})
+    assert skip.skip == 3
     # The pixel detector's env keeps them by default, where the frameskip is fixed.
     pixels = make_montezuma_env(detector="pixels", monitor=False)
     assert first_frames_of(pixels) is not None
-    random_skip = make_montezuma_env(detector="pixels", monitor=False, frameskip=(2, 5))
+    random_skip = make_montezuma_env(
+        detector="pixels", monitor=False, ale_kwargs={"frameskip": (2, 5)}
+    )
     assert first_frames_of(random_skip) is None
     assert first_frames_of(make_montezuma_env(detector="ram", monitor=False)) is None
 
@@ -134,18 +139,18 @@ def test_first_frames_need_a_fixed_frameskip() -> None:
 def test_after_a_restore_the_next_step_has_its_first_frame(monkeypatch: pytest.MonkeyPatch) -> None:
     """Steps taken with no atoms read between them and a restored snapshot must not
     leave the first frame of the step after the restore unrecorded."""
-    from sb3_prl.envs.montezuma import MontezumaAtoms
-
     settled: list[bool] = []
-    original = MontezumaAtoms._settle
+    original = MontezumaPixelAtoms._settle
     monkeypatch.setattr(
-        MontezumaAtoms,
+        MontezumaPixelAtoms,
         "_settle",
         lambda self, *args: settled.append(True) or original(self, *args),
     )
-    env = make_montezuma_base_env("ram", repeat_action_probability=0.0, first_frames=True)
+    env = make_montezuma_base_env(
+        "ram", ale_kwargs={"repeat_action_probability": 0.0}, first_frames=True
+    )
     env.reset(seed=0)
-    atoms = MontezumaAtoms("pixels")
+    atoms = MontezumaPixelAtoms()
     atoms(env)
     for _ in range(3):
         env.step(0)

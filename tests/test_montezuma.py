@@ -25,11 +25,13 @@ from sb3_prl.envs.montezuma import (
     PLACES,
     RAM_BYTES,
     MontezumaAtoms,
+    MontezumaRamAtoms,
     make_montezuma_base_env,
     make_montezuma_env,
-    make_pixel_detector,
     make_ram_detector,
+    montezuma_atoms,
 )
+from sb3_prl.envs.montezuma_pixels import MontezumaPixelAtoms, make_pixel_detector
 from sb3_prl.planning import GroundedTask, PyperplanPlanner
 from sb3_prl.planning.domains import domain_files
 
@@ -66,8 +68,10 @@ def base_env():
     detector, as make_montezuma_env keeps it (the RAM detector reads the same game)."""
     return make_montezuma_base_env(
         "ram",
-        frameskip=PATH["frameskip"],
-        repeat_action_probability=PATH["repeat_action_probability"],
+        ale_kwargs={
+            "frameskip": PATH["frameskip"],
+            "repeat_action_probability": PATH["repeat_action_probability"],
+        },
         first_frames=True,
     )
 
@@ -88,7 +92,7 @@ def replay() -> Replay:
     env = base_env()
     env.reset(seed=PATH["seed"])
     ale = env.unwrapped.ale
-    ram_atoms, pixel_atoms = MontezumaAtoms("ram"), MontezumaAtoms("pixels")
+    ram_atoms, pixel_atoms = montezuma_atoms("ram"), montezuma_atoms("pixels")
     pixels = make_pixel_detector()
     seen = Replay()
     for action in [None, *PATH["actions"]]:
@@ -220,7 +224,7 @@ def test_take_key_is_one_jump_from_the_left_platform(
     env = base_env()
     env.reset(seed=PATH["seed"])
     ale = env.unwrapped.ale
-    atoms = MontezumaAtoms(detector)
+    atoms = montezuma_atoms(detector)
     for action in PATH["actions"][: KEY_STEP - 1]:  # up the left ladder
         env.step(action)
         atoms(env)
@@ -249,7 +253,7 @@ def test_the_jump_onto_the_left_ledge_is_its_own_place(
     short into the gap, a death that reaches neither."""
     env = base_env()
     env.reset(seed=PATH["seed"])
-    atoms = MontezumaAtoms(detector)
+    atoms = montezuma_atoms(detector)
     seen = [place(atoms(env))]
     for action in [4] * steps_left + [12] + [4] * 10:  # LEFT, LEFTFIRE, LEFT...
         env.step(action)
@@ -264,7 +268,7 @@ def test_a_lost_life_shows_as_dead_then_respawns_with_the_key(detector: str) -> 
     """Walk off the left platform after taking the key: a fatal fall to the floor."""
     env = base_env()
     env.reset(seed=PATH["seed"])
-    atoms = MontezumaAtoms(detector)
+    atoms = montezuma_atoms(detector)
     for action in PATH["actions"][: KEY_STEP + 12]:  # standing on the left platform
         env.step(action)
         atoms(env)
@@ -332,7 +336,7 @@ def die(detector: str, actions: list[int], then: int = DOWN, steps: int = 12) ->
     env = base_env()
     env.reset(seed=PATH["seed"])
     ale = env.unwrapped.ale
-    atoms = MontezumaAtoms(detector)
+    atoms = montezuma_atoms(detector)
     seen = Death([atoms(env)], [ale.getRAM()])
     for action in actions:
         env.step(action)
@@ -436,7 +440,7 @@ def test_a_snapshot_taken_in_a_fatal_fall_replays_the_same_atoms(detector: str, 
     env = base_env()
     env.reset(seed=PATH["seed"])
     ale = env.unwrapped.ale
-    atoms = MontezumaAtoms(detector)
+    atoms = montezuma_atoms(detector)
     atoms(env)
     snapshots, seen, dead = [], [], []
     for action in actions:
@@ -463,11 +467,13 @@ def test_a_snapshot_taken_in_a_fatal_fall_replays_the_same_atoms(detector: str, 
 
 
 def test_atoms_read_the_emulator_whatever_the_observation() -> None:
-    env = make_montezuma_base_env("pixels", repeat_action_probability=0.0, noop_max=0)
+    env = make_montezuma_base_env(
+        "pixels", ale_kwargs={"repeat_action_probability": 0.0}, noop_max=0
+    )
     obs, _ = env.reset(seed=0)
     assert obs.shape == (4, 84, 84)
     for detector in ("ram", "pixels"):
-        assert set(MontezumaAtoms(detector)(env, obs, {})) == {
+        assert set(montezuma_atoms(detector)(env, obs, {})) == {
             "(at start-platform)",
             "(alive)",
             "(key-available)",
@@ -475,7 +481,9 @@ def test_atoms_read_the_emulator_whatever_the_observation() -> None:
 
 
 def test_base_env_passes_ale_settings_through() -> None:
-    env = make_montezuma_base_env("ram", repeat_action_probability=0.0, frameskip=2)
+    settings = {"repeat_action_probability": 0.0, "frameskip": 2}
+    env = make_montezuma_base_env("ram", ale_kwargs=settings)
+    assert settings == {"repeat_action_probability": 0.0, "frameskip": 2}  # not consumed
     assert env.observation_space.shape == (128,)
     assert env.spec.kwargs["repeat_action_probability"] == 0.0
     assert env.spec.kwargs["frameskip"] == 2
@@ -510,17 +518,49 @@ def test_the_stored_path_through_the_prl_wrapper_reaches_the_goal(detector: str)
     assert outcomes == ["achieved"] * 17 + ["deviated", "achieved", "achieved"]
 
 
-def test_the_prl_id_takes_ales_own_keywords_as_gym_make_ale_does() -> None:
-    env = gym.make("sb3_prl/MontezumaRevenge-PRL-v0", repeat_action_probability=0.0, frameskip=5)
+def test_the_prl_id_takes_ales_settings_in_ale_kwargs() -> None:
+    env = gym.make(
+        "sb3_prl/MontezumaRevenge-PRL-v0",
+        ale_kwargs={"repeat_action_probability": 0.0, "frameskip": 5},
+    )
     ale = env.unwrapped.ale
     assert ale.getFloat("repeat_action_probability") == 0.0
     assert env.unwrapped._frameskip == 5
     env.close()
 
 
+@pytest.mark.parametrize(
+    ("env_id", "factory"),
+    [
+        ("sb3_prl/MontezumaRevenge-PRL-v0", "make_montezuma_env"),
+        ("sb3_prl/MontezumaRevenge-RAM-v0", "make_montezuma_base_env"),
+    ],
+)
+def test_a_bare_ale_setting_is_refused_with_the_ale_kwargs_that_pass_it(
+    env_id: str, factory: str
+) -> None:
+    """One way in for the game's settings, so that none is taken for the wrapper's."""
+    expected = rf"{factory}\(\) takes ALE's settings only in ale_kwargs.*frameskip"
+    with pytest.raises(TypeError, match=expected) as refused:
+        gym.make(env_id, frameskip=5, repeat_action_probability=0.0)
+    assert "ale_kwargs={'frameskip': 5, 'repeat_action_probability': 0.0}" in str(refused.value)
+
+
 def test_an_unknown_keyword_is_refused_with_the_accepted_ones() -> None:
     with pytest.raises(TypeError, match=r"repeat_action_probabilty.*accepted.*'frameskip'"):
         gym.make("sb3_prl/MontezumaRevenge-PRL-v0", repeat_action_probabilty=0.0)
+    with pytest.raises(TypeError, match="make_montezuma_base_env\\(\\) takes no bogus"):
+        make_montezuma_base_env(bogus=1)
+
+
+def test_montezuma_atoms_gives_one_class_per_detector() -> None:
+    assert type(montezuma_atoms()) is MontezumaRamAtoms
+    assert type(montezuma_atoms("pixels")) is MontezumaPixelAtoms
+    assert isinstance(montezuma_atoms("pixels"), MontezumaAtoms)
+    with pytest.raises(ValueError, match="detector must be"):
+        montezuma_atoms("grey")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="abstract"):
+        MontezumaAtoms(make_ram_detector())  # type: ignore[abstract]
 
 
 def recorded_game(name: str) -> tuple[dict, gym.Env, MontezumaAtoms, MontezumaAtoms]:
@@ -529,12 +569,14 @@ def recorded_game(name: str) -> tuple[dict, gym.Env, MontezumaAtoms, MontezumaAt
     game = json.loads((Path(__file__).parent / "data" / name).read_text())
     env = make_montezuma_base_env(
         "ram",
-        frameskip=game["frameskip"],
-        repeat_action_probability=game["repeat_action_probability"],
+        ale_kwargs={
+            "frameskip": game["frameskip"],
+            "repeat_action_probability": game["repeat_action_probability"],
+        },
         first_frames=True,
     )
     env.reset(seed=game["seed"])
-    ram_atoms, pixel_atoms = MontezumaAtoms("ram"), MontezumaAtoms("pixels")
+    ram_atoms, pixel_atoms = montezuma_atoms("ram"), montezuma_atoms("pixels")
     ram_atoms(env, None, {}), pixel_atoms(env, None, {})
     return game, env, ram_atoms, pixel_atoms
 
@@ -596,7 +638,7 @@ def parted_runs(first_frames: bool, seed: int = 1, steps: int = 3_300) -> list[i
     """Random play's runs of steps in a row whose places differ between the detectors."""
     env = make_montezuma_base_env("ram", first_frames=first_frames)
     env.reset(seed=seed)
-    ram_atoms, pixel_atoms = MontezumaAtoms("ram"), MontezumaAtoms("pixels")
+    ram_atoms, pixel_atoms = montezuma_atoms("ram"), montezuma_atoms("pixels")
     ram_atoms(env, None, {}), pixel_atoms(env, None, {})
     runs, run = [], 0
     for action in np.random.default_rng(seed).integers(0, env.action_space.n, steps):

@@ -51,7 +51,7 @@ sb3_prl/MontezumaRevenge-RAM-v0:
     - sb3_prl.core.wrapper.PlannerGuidedWrapper:
         domain: montezuma
         problem: montezuma
-        atoms: sb3_prl.envs.montezuma:MontezumaAtoms
+        atoms: sb3_prl.envs.montezuma:MontezumaRamAtoms
         max_subgoal_steps: 200
     - sb3_prl.core.games.GameStatistics
   callback: sb3_prl.run.game_metrics.GameMetricsCallback

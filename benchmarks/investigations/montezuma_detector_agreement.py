@@ -2,8 +2,8 @@
 
 Random play (uniform actions, sticky actions 0.25, the ALE defaults), fresh games after
 each game over, so the sample is full of falls, skull touches and respawns: the frames
-the stored 400-point path never shows. Each step, one ``MontezumaAtoms("ram")`` and one
-``MontezumaAtoms("pixels")`` read the same emulator, and the step counts as agreed when
+the stored 400-point path never shows. Each step, one ``montezuma_atoms("ram")`` and one
+``montezuma_atoms("pixels")`` read the same emulator, and the step counts as agreed when
 both give the same set of atoms. The RAM detector is the reference (it reads the game's
 own variables); the target is >= 99% agreement on every seed.
 
@@ -44,7 +44,7 @@ from sb3_prl.common import contract as keys
 from sb3_prl.common.contract import attempt_outcome
 from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
 from sb3_prl.detectors.regions import Position
-from sb3_prl.envs.montezuma import PLACES, RAM_BYTES, MontezumaAtoms, make_montezuma_base_env
+from sb3_prl.envs.montezuma import PLACES, RAM_BYTES, make_montezuma_base_env, montezuma_atoms
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
 from script_args import comma_list, parse_args
@@ -103,11 +103,13 @@ class Args:
 def play(seed: int, args: Args) -> dict:
     """One seed's random play: steps, games, deaths, agreement and what differed."""
     env = make_montezuma_base_env(
-        "ram", repeat_action_probability=args.repeat_action_probability, first_frames=True
+        "ram",
+        ale_kwargs={"repeat_action_probability": args.repeat_action_probability},
+        first_frames=True,
     )
     env.reset(seed=seed)
     ale = env.unwrapped.ale
-    ram_atoms, pixel_atoms = MontezumaAtoms("ram"), MontezumaAtoms("pixels")
+    ram_atoms, pixel_atoms = montezuma_atoms("ram"), montezuma_atoms("pixels")
     ram_atoms(env), pixel_atoms(env)  # as the PRL wrapper does at every reset
     actions = np.random.default_rng(seed).integers(0, env.action_space.n, args.steps)
     lives = int(ale.getRAM()[RAM_BYTES["lives"]])
@@ -243,7 +245,7 @@ class ReadBeside:
     """The atoms function in the loop, with the pixel atoms read beside it and compared."""
 
     def __init__(self, in_loop: Callable[..., list[str]]) -> None:
-        self.in_loop, self.beside = in_loop, MontezumaAtoms("pixels")
+        self.in_loop, self.beside = in_loop, montezuma_atoms("pixels")
         self.read = self.agreed = 0
         self.differences: Counter[str] = Counter()
 

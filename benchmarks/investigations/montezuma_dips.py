@@ -69,9 +69,11 @@ def main(args: Args) -> None:
         raise SystemExit(f"montezuma_dips.py: no step_<N>.zip in {folder}")
     torch.set_num_threads(1)
     env = make_montezuma_env(
-        repeat_action_probability=0.25,
-        frameskip=4,
-        max_num_frames_per_episode=1_500 * 4,
+        ale_kwargs={
+            "repeat_action_probability": 0.25,
+            "frameskip": 4,
+            "max_num_frames_per_episode": 1_500 * 4,
+        },
         scale_ram=True,
         max_subgoal_steps=200,
         max_game_steps=1_500,

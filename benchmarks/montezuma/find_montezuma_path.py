@@ -95,8 +95,10 @@ def replay(args: Args, actions: list[int]) -> tuple[float, list[tuple[int, float
     """Replay from reset; return the total reward and the (step, reward) of each reward."""
     env = make_montezuma_base_env(
         "ram",
-        frameskip=args.frameskip,
-        repeat_action_probability=args.repeat_action_probability,
+        ale_kwargs={
+            "frameskip": args.frameskip,
+            "repeat_action_probability": args.repeat_action_probability,
+        },
     )
     env.reset(seed=args.seed)
     total, rewards = 0.0, []
@@ -115,8 +117,10 @@ def main(args: Args) -> None:
     rng = random.Random(args.seed)
     env = make_montezuma_base_env(
         "ram",
-        frameskip=args.frameskip,
-        repeat_action_probability=args.repeat_action_probability,
+        ale_kwargs={
+            "frameskip": args.frameskip,
+            "repeat_action_probability": args.repeat_action_probability,
+        },
     )
     env.reset(seed=args.seed)
     ale = env.unwrapped.ale  # type: ignore[attr-defined]

@@ -23,9 +23,10 @@ from sb3_prl.envs.montezuma import (
     MontezumaAtoms,
     make_montezuma_base_env,
     make_montezuma_env,
-    make_pixel_detector,
     make_ram_detector,
+    montezuma_atoms,
 )
+from sb3_prl.envs.montezuma_pixels import make_pixel_detector
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
 from script_args import parse_args
@@ -59,7 +60,7 @@ def steps_per_second(env, atoms: MontezumaAtoms | None, actions: np.ndarray) -> 
 
 def main(args: Args) -> None:
     data = json.loads(args.path.read_text())
-    env = make_montezuma_base_env("ram", repeat_action_probability=0.0)
+    env = make_montezuma_base_env("ram", ale_kwargs={"repeat_action_probability": 0.0})
     env.reset(seed=data["seed"])
     ale = env.unwrapped.ale
     frames, rams = [], []
@@ -75,7 +76,7 @@ def main(args: Args) -> None:
     print(f"PixelDetector.atoms: {pixel_us:6.1f} us/frame ({n} frames of the stored path)")
     print(f"RamDetector.atoms:   {ram_us:6.1f} us/frame")
     for kind in ("ram", "pixels"):
-        atoms = MontezumaAtoms(kind)
+        atoms = montezuma_atoms(kind)
         per_call = best_us(lambda atoms=atoms: atoms(env), 2000, args.repeats)
         print(f"montezuma_atoms({kind!r}) per call, emulator read included: {per_call:.1f} us")
 
@@ -99,7 +100,7 @@ def main(args: Args) -> None:
     }
     raw, with_atoms, with_wrapper = [], [], []
     with_pixels: dict[bool, list[float]] = {True: [], False: []}
-    atoms = MontezumaAtoms("ram")
+    atoms = montezuma_atoms("ram")
     for _ in range(args.repeats):
         raw.append(steps_per_second(env, None, actions))
         with_atoms.append(steps_per_second(env, atoms, actions))
