@@ -25,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_prl
+from sb3_prl.common import contract as keys
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
 from script_args import parse_args
@@ -51,7 +52,7 @@ def random_play(env_id: str, steps: int) -> dict[str, Any]:
         for key in sorted(obs):
             digest.update(np.asarray(obs[key]).tobytes())
         digest.update(np.float64(reward).tobytes())
-        digest.update(str(info.get("subgoal")).encode())
+        digest.update(str(info.get(keys.SUBGOAL)).encode())
         total += float(reward)
         if terminated or truncated:
             obs, info = env.reset()
