@@ -125,6 +125,16 @@ def test_an_env_id_without_its_namespace_is_given_the_registered_one(
     assert list(tmp_path.iterdir()) == []
 
 
+def test_evaluate_of_a_bare_zip_is_given_the_registered_id_too(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    model = tmp_path / "model.zip"
+    model.write_bytes(b"not read: the id is checked first")
+    assert main(["evaluate", str(model), "--env", "KeyDoor-PRL-v0", "--games", "1"]) == 2
+    err = _one_line(capsys.readouterr().err)
+    assert "KeyDoor-PRL-v0 is not registered: did you mean sb3_prl/KeyDoor-PRL-v0?" in err
+
+
 def test_an_env_kwarg_of_the_wrong_type_is_named_with_the_env_it_broke(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -304,10 +304,12 @@ def _report(config: Any, result: Any) -> None:
 
 
 def _source(args: argparse.Namespace, path: str) -> Any:
-    from sb3_prl.run.envs import import_gym_packages
+    from sb3_prl.run.envs import check_env_id, import_gym_packages
     from sb3_prl.run.sources import open_model_source
 
     import_gym_packages(list(args.gym_packages))  # the user named them: trusted
+    if args.env:  # a bare zip's --env: a typo said first, with the id it likely means
+        check_env_id(args.env)
     return open_model_source(
         path,
         env_id=args.env,
