@@ -37,7 +37,7 @@ __all__ = [
     "Plan",
     "PlanStatus",
     "Planner",
-    "PlannerGuidedWrapper",
+    "PlannerGuidedWrapper",  # the gym layer's two names: only where gymnasium is installed
     "PyperplanPlanner",
     "Subgoal",
     "SubgoalOutcome",
@@ -53,6 +53,7 @@ try:
 except ModuleNotFoundError as error:  # no gymnasium: planning alone still works
     if error.name != "gymnasium":
         raise
+    __all__ = [name for name in __all__ if name not in ("PlannerGuidedWrapper", "evaluate_games")]
 else:
     from sb3_prl.core.evaluation import evaluate_games
     from sb3_prl.core.wrapper import PlannerGuidedWrapper

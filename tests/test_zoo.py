@@ -8,6 +8,7 @@ import subprocess
 import sys
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -146,6 +147,34 @@ def test_prl_options_reach_the_training_and_the_evaluation_envs() -> None:
             prl.reward.intrinsic_weight,
             prl.reward.deviation_penalty,
         ) == (7, 2.5, 0.3)
+
+
+def test_prl_options_reach_a_loaded_models_env_and_a_new_one(tmp_path: Path) -> None:
+    """A resumed, evaluated or published model plays the env it was trained on."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_prl.core.wrapper import find_prl_wrapper
+    from sb3_prl.learn import PRLDQN
+
+    def limit(venv: Any) -> int:
+        prl = find_prl_wrapper(venv.envs[0])
+        assert prl is not None
+        return prl.source.max_subgoal_steps
+
+    model = PRLDQN(
+        "MultiInputPolicy",
+        make_vec_env("sb3_prl/KeyDoor-PRL-v0"),
+        prl_options={"max_subgoal_steps": 7},
+        learning_starts=10,
+    )
+    model.save(tmp_path / "model.zip")
+    fresh = make_vec_env("sb3_prl/KeyDoor-PRL-v0")
+    assert limit(fresh) != 7
+    loaded = PRLDQN.load(tmp_path / "model.zip", env=fresh)
+    assert loaded.prl_options == {"max_subgoal_steps": 7} and limit(fresh) == 7
+    another = make_vec_env("sb3_prl/KeyDoor-PRL-v0")
+    loaded.set_env(another)
+    assert limit(another) == 7
 
 
 @pytest.mark.slow  # about 15-35 s: CI runs it with -m slow

@@ -126,7 +126,7 @@ def attempt_outcome(info: Mapping[str, Any]) -> SubgoalOutcome | None:
 
 
 class _GameEpisodeExtras(TypedDict, total=False):
-    restores: int  # SubgoalCurriculum: snapshot restores during the game
+    restores: int  # snapshot restores during the game (a curriculum's, evaluate_games(start=))
 
 
 class GameEpisode(_GameEpisodeExtras):

@@ -194,6 +194,8 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         Through a VecEnv: ``venv.env_method("configure", step_penalty=0.01)``.
         """
         if max_subgoal_steps is not None:
+            if int(max_subgoal_steps) < 1:
+                raise ValueError(f"max_subgoal_steps must be >= 1, got {max_subgoal_steps}")
             self.source.max_subgoal_steps = int(max_subgoal_steps)
         if intrinsic_reward is not None:
             self.reward.intrinsic_reward = float(intrinsic_reward)

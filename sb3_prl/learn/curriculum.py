@@ -125,7 +125,7 @@ class SubgoalCurriculum(gym.Wrapper):
     def restores(self) -> int:
         """Restored starts so far, over all games (each game's own count is its
         ``game_episode["restores"]``, kept by the wrapper's GameBook)."""
-        return self.starts["restore"]
+        return self.starts.get("restore", 0)
 
     def success(self, subgoal: str) -> float:
         """A subgoal's success rate over its recent attempts (0 before the first)."""

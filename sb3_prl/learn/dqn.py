@@ -22,7 +22,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3 import DQN
 from stable_baselines3.common.preprocessing import is_image_space
-from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import ConstantSchedule, LinearSchedule
 from torch.nn import functional as F
 
@@ -82,8 +82,10 @@ class PRLDQN(DQN):
         a rate high while the agent first learns, lower once it must keep what it knows.
     :param prl_options: the PRL wrapper's options as hyperparameters (:data:`PRL_OPTIONS`,
         see :meth:`PlannerGuidedWrapper.configure`): rl-zoo passes what a sweep samples to
-        the algorithm, not to the env, so they are set here on the training env and, at
-        ``learn``, on the env of any ``EvalCallback`` (where rl-zoo's trials score games).
+        the algorithm, not to the env, so they are set here on the model's env (at
+        construction, at ``load`` and at ``set_env``) and, at ``learn``, on the env of any
+        ``EvalCallback`` (where rl-zoo's trials score games); an env a callback makes later
+        takes them with :func:`configure_prl`.
     :param kwargs: :class:`stable_baselines3.DQN`'s arguments.
     """
 
@@ -115,8 +117,19 @@ class PRLDQN(DQN):
                     "subgoal_exploration needs Dict observations with a 'desired_goal' "
                     f"(a PRL-wrapped env), got {space}"
                 )
+
+    def _setup_model(self) -> None:
+        """DQN's setup, then ``prl_options`` set on the env: a new model's, and a loaded
+        one's (SB3's ``load`` restores the saved options before it calls this)."""
+        super()._setup_model()
         if self.env is not None:
             configure_prl(self.env, self.prl_options)
+
+    def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
+        """SB3's ``set_env``, with ``prl_options`` set on the new env."""
+        super().set_env(env, force_reset)
+        assert self.env is not None
+        configure_prl(self.env, self.prl_options)
 
     def learn(
         self: SelfPRLDQN,

@@ -23,6 +23,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_prl.common.errors import ConfigError
 from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
+from sb3_prl.learn.dqn import configure_prl
 
 EVALUATIONS_CSV = "evaluations.csv"
 COLUMNS = ("timesteps", "n_games", "mean_reward", "std_reward", "success_rate", "mean_length")
@@ -70,6 +71,7 @@ class GameEvalCallback(BaseCallback):
 
     def _init_callback(self) -> None:
         self.eval_env = self.make_env()
+        configure_prl(self.eval_env, getattr(self.model, "prl_options", {}))  # as trained
         step = self.model.num_timesteps  # the callback's own count starts at its first step
         self._next_step = (step // self.eval_freq + 1) * self.eval_freq
         kept = read_evaluations(self.csv_path.parent)

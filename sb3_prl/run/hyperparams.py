@@ -83,7 +83,7 @@ def learning_rate(value: float | str, what: str = "learning_rate") -> float | Li
             raise ConfigError(
                 f"{what}={value!r}: a number or lin_X is needed; for a rate that decays to "
                 "a floor write learning_rate: X with learning_rate_decay: "
-                "{final: Y, fraction: F}"
+                "{final: Y, fraction: F} (prl_dqn and hdqn take it)"
             )
         return LinearSchedule(_rate(value[4:], value, what), 0.0, 1.0)
     return _rate(value, value, what)

@@ -70,7 +70,8 @@ def algo_class(name: str) -> type[BaseAlgorithm]:
 
 
 def resolve_policy(policy: str, algo: type[BaseAlgorithm], imports: ImportPolicy) -> Any:
-    """A policy alias of ``algo`` as it is, a dotted name (``sb3_prl.HDQNPolicy``) imported."""
+    """A policy alias of ``algo`` as it is, a dotted name (``sb3_prl.learn.HDQNPolicy``)
+    imported."""
     if policy in algo.policy_aliases or "." not in policy:
         return policy
     found = imports.import_object(policy, "policy")

@@ -35,6 +35,7 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from sb3_prl.common.errors import ConfigError
 from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
+from sb3_prl.learn.dqn import configure_prl
 from sb3_prl.run.config import (
     DEFAULT_EVAL_GAMES,
     DEFAULT_STEPS,
@@ -285,6 +286,7 @@ def _train_locked(
             evaluator.close()
 
     eval_env = make_env(config)
+    configure_prl(eval_env, getattr(model, "prl_options", {}))  # as trained
     eval_seed = 10_000 + config.seed
     evaluation = evaluate_games(
         model, eval_env, config.n_eval_games, seed=eval_seed, group=config.subgoal_group

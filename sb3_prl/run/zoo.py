@@ -95,7 +95,7 @@ def check_zoo_conf(args: Sequence[str]) -> None:
         raise ConfigError(
             f"{path}: {env_id}: learning_rate={rate!r}: rl-zoo reads a number or lin_X only; "
             "for a rate that decays to a floor write learning_rate: X with "
-            "learning_rate_decay: {final: Y, fraction: F}"
+            "learning_rate_decay: {final: Y, fraction: F} (prl_dqn and hdqn take it)"
         )
 
 
