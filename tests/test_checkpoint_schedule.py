@@ -135,8 +135,13 @@ def test_a_signal_writes_a_checkpoint_then_the_run_resumes_with_nothing_lost(
     assert load_results(str(run))["l"].sum() + in_progress == 600
 
 
-def test_a_stop_without_checkpoints_is_python_s_own(tmp_path: Path) -> None:
-    # --checkpoint-freq 0: no checkpoints, so a signal is not caught by the run.
+def test_a_stop_without_checkpoints_is_python_s_own(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # --checkpoint-freq 0: no checkpoints, so a signal is not caught by the run. Python's
+    # own handler is put in place first: a test runner's worker may hold another one.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    monkeypatch.setattr(SignalAt, "pending", None)
     signal_once(signal.SIGINT, at_step=100)
     config = TrainConfig(
         env_id="SignalAtStep-v0",
@@ -146,8 +151,11 @@ def test_a_stop_without_checkpoints_is_python_s_own(tmp_path: Path) -> None:
         runs_dir=str(tmp_path),
         name="run",
     )
-    with pytest.raises(KeyboardInterrupt):
-        train(config, progress_bar=False)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            train(config, progress_bar=False)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert not (tmp_path / "run" / "checkpoints").exists()
 
 
