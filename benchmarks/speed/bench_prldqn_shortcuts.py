@@ -237,7 +237,7 @@ def main(args: Args) -> None:
         )
     record = {
         "command": "python benchmarks/speed/bench_prldqn_shortcuts.py " + " ".join(sys.argv[1:]),
-        "settings": asdict(args),
+        "settings": {**asdict(args), "out": _portable(args.out)},
         "machine": "shared: other processes ran on the same cores; the A/B pairs share each round",
         "torch_threads": th.get_num_threads(),
         "env_step_us": round(step_us, 1),
@@ -247,6 +247,12 @@ def main(args: Args) -> None:
     }
     Path(args.out).write_text(json.dumps(record, indent=2) + "\n")
     print(f"wrote {args.out}")
+
+
+def _portable(path: str | Path) -> str:
+    """A path inside the checkout as a relative one, so the record names no machine."""
+    resolved, root = Path(path).resolve(), RESULTS.parents[1]
+    return str(resolved.relative_to(root)) if resolved.is_relative_to(root) else str(path)
 
 
 if __name__ == "__main__":
