@@ -48,25 +48,16 @@ from sb3_prl.envs.minigrid_base import make_base_env
 from sb3_prl.envs.minigrid_doorkey import make_doorkey_prl_env
 from sb3_prl.envs.minigrid_keycorridor import make_keycorridor_prl_env
 from sb3_prl.envs.minigrid_memory import memory_name
+from sb3_prl.studies.generalize_setup import DOORKEY_DQN, GAMMAS
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
 from script_args import parse_args
 
 OUT = Path(__file__).resolve().parents[1] / "results" / "minigrid_large.json"
 
-# The zero-shot study's DQN settings (docs/results.md), for every DQN method here.
-DQN_PARAMS: dict[str, Any] = {
-    "learning_rate": 5e-4,
-    "buffer_size": 100_000,
-    "learning_starts": 2_000,
-    "batch_size": 64,
-    "train_freq": 4,
-    "target_update_interval": 1_000,
-    "exploration_fraction": 0.3,
-    "exploration_final_eps": 0.05,
-    "gamma": 0.95,
-    "policy_kwargs": {"net_arch": [256, 256]},
-}
+# The zero-shot study's DQN settings (docs/results.md) at PRL's gamma, for every DQN
+# method here.
+DQN_PARAMS: dict[str, Any] = {**DOORKEY_DQN, "gamma": GAMMAS["prl-dqn"]}
 # rl-zoo3's MiniGrid PPO settings (8 envs, 128-step rollouts), for PPO and RecurrentPPO.
 PPO_PARAMS: dict[str, Any] = {
     "n_steps": 128,
