@@ -162,3 +162,23 @@ def test_bad_memory_options_are_refused() -> None:
         make_base_env("MiniGrid-DoorKey-5x5-v0", memory="lstm")
     with pytest.raises(ValueError, match="map_size must be odd"):
         make_base_env("MiniGrid-DoorKey-5x5-v0", memory="map", map_size=4)
+
+
+def test_visits_show_a_turn_in_place_coming_round_and_a_new_game_clears_them() -> None:
+    """memory="visits": a greedy loop (turning on the spot) changes the observation."""
+    from sb3_prl.envs.minigrid_memory import AHEAD_VISITS, POSE_VISITS
+
+    env = make_base_env("MiniGrid-DoorKey-8x8-v0", memory="visits")
+    size = len(POSE_VISITS) + len(AHEAD_VISITS)
+    plain = make_base_env("MiniGrid-DoorKey-8x8-v0", memory="map")
+    assert env.observation_space.shape[0] == plain.observation_space.shape[0] + size
+    obs, _ = env.reset(seed=0)
+    assert list(obs[-size:][: len(POSE_VISITS)]) == [0, 0, 0]  # the first look from here
+    for _ in range(4):  # left four times: the same cell and heading again
+        obs, *_ = env.step(0)
+    assert list(obs[-size:][: len(POSE_VISITS)]) == [1, 0, 0]  # seen twice
+    for _ in range(8):
+        obs, *_ = env.step(0)
+    assert list(obs[-size:][: len(POSE_VISITS)]) == [1, 1, 0]  # four times: >= 2 and >= 3
+    obs, _ = env.reset(seed=0)
+    assert list(obs[-size:][: len(POSE_VISITS)]) == [0, 0, 0]  # a new game

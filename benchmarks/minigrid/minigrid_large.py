@@ -80,7 +80,7 @@ class Args:
     )
     test: str = "S4R3"  # test variants, comma-separated
     method: Literal["prl-dqn", "dqn", "ppo", "recurrent-ppo"] = "prl-dqn"  # what learns
-    memory: Literal["none", "map", "stack"] = "none"  # the observation's memory
+    memory: Literal["none", "map", "stack", "visits"] = "none"  # the observation's memory
     map_size: int = 13  # side of the seen map's egocentric crop (memory map)
     stack: int = 4  # feature vectors stacked (memory stack)
     steps: int = 300_000  # agent steps of training

@@ -14,6 +14,10 @@ unchanged:
   that map (``map_size`` cells a side, the agent in the centre facing up, one-hot
   :data:`MAP_CHANNELS`) and a *memory compass*: for each object type the nearest one on
   the map, even out of view, as left / straight / right and ahead / level / behind.
+- ``memory="visits"``: the map, and what the agent has done there: how often it has
+  stood on its cell facing this way (at least 2, 3, 5 times) and on the cell ahead (at
+  least 1, 2, 4 times) in this game. A greedy policy whose view does not change while it
+  turns in place would repeat itself; with these it sees that it is going round.
 - ``memory="stack"``: the last ``stack`` feature vectors, oldest first (gymnasium's
   ``FrameStackObservation``, padded with the first one at a game's start), flattened.
 
@@ -41,10 +45,12 @@ from gymnasium import spaces
 from minigrid.core.constants import OBJECT_TO_IDX, STATE_TO_IDX
 from minigrid.minigrid_env import MiniGridEnv
 
-Memory = Literal["none", "map", "stack"]
-MEMORIES: tuple[str, ...] = ("none", "map", "stack")
+Memory = Literal["none", "map", "stack", "visits"]
+MEMORIES: tuple[str, ...] = ("none", "map", "stack", "visits")
 
 MAP_SIZE = 13  # cells a side of the egocentric crop of the seen map (odd)
+POSE_VISITS = (2, 3, 5)  # memory="visits": thresholds on the current cell and heading
+AHEAD_VISITS = (1, 2, 4)  # and on the cell ahead, any heading
 STACK = 4  # feature vectors stacked by memory="stack"
 
 # One-hot channels of a map cell; an unseen cell is all zeros, seen floor is "seen" only.
@@ -70,11 +76,14 @@ class SeenMap(gym.Wrapper):
 
     :attr codes: ``(width, height, 3)`` the last view encoding (type, colour, state) seen
         at each cell, ``0`` where never seen. Reset with the game.
+    :attr visits: ``(width, height, 4)`` the observations the agent has had at each cell
+        and heading in this game (its reset's and one per step).
     """
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
         self.codes = np.zeros((0, 0, 3), dtype=np.uint8)
+        self.visits = np.zeros((0, 0, 4), dtype=np.int32)
 
     @property
     def base(self) -> MiniGridEnv:
@@ -83,6 +92,7 @@ class SeenMap(gym.Wrapper):
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         self.codes = np.zeros((self.base.width, self.base.height, 3), dtype=np.uint8)
+        self.visits = np.zeros((self.base.width, self.base.height, 4), dtype=np.int32)
         self._record(obs["image"])
         return obs, info
 
@@ -101,6 +111,8 @@ class SeenMap(gym.Wrapper):
         return ax + dx * ahead + rx * side, ay + dy * ahead + ry * side, i, j
 
     def _record(self, image: np.ndarray) -> None:
+        (ax, ay), heading = self.base.agent_pos, self.base.agent_dir
+        self.visits[ax, ay, heading] += 1
         x, y, i, j = self.view_cells()
         size = self.base.agent_view_size
         keep = (
@@ -121,20 +133,25 @@ class SeenMapFeatures(gym.ObservationWrapper):
     one-hot map values (rows from ahead to behind, columns left to right, the agent in the
     centre cell, channels :data:`MAP_CHANNELS`; cells off the grid read as seen walls),
     then 7 values per :data:`COMPASS_OBJECTS` type for the nearest one on the map
-    (Manhattan distance): ``[on map, left, straight, right, ahead, level, behind]``.
+    (Manhattan distance): ``[on map, left, straight, right, ahead, level, behind]``;
+    with ``visits``, then whether the agent's cell and heading has been observed at least
+    :data:`POSE_VISITS` times and the cell ahead (any heading) :data:`AHEAD_VISITS` times.
 
     :param env: an env with a flat feature vector, above ``seen_map`` in the chain.
     :param seen_map: the recorder below, whose map this reads at every step.
     :param map_size: the crop's side, odd.
     """
 
-    def __init__(self, env: gym.Env, seen_map: SeenMap, map_size: int = MAP_SIZE) -> None:
+    def __init__(
+        self, env: gym.Env, seen_map: SeenMap, map_size: int = MAP_SIZE, visits: bool = False
+    ) -> None:
         super().__init__(env)
         if map_size % 2 != 1 or map_size < 1:
             raise ValueError(f"map_size must be odd and positive, got {map_size}")
-        self.seen_map, self.map_size = seen_map, map_size
+        self.seen_map, self.map_size, self.visits = seen_map, map_size, visits
         inner = int(np.prod(env.observation_space.shape))  # type: ignore[arg-type]
         size = inner + map_size**2 * len(MAP_CHANNELS) + 7 * len(COMPASS_OBJECTS)
+        size += len(POSE_VISITS) + len(AHEAD_VISITS) if visits else 0
         # 0/1 values: bytes, so a replay buffer of 100k map observations stays small.
         self.observation_space = spaces.Box(0, 1, shape=(size,), dtype=np.uint8)
         half = map_size // 2
@@ -174,7 +191,16 @@ class SeenMapFeatures(gym.ObservationWrapper):
             ahead, side = dx * ox + dy * oy, rx * ox + ry * oy
             compass[row] = (1, side < 0, side == 0, side > 0, ahead > 0, ahead == 0, ahead < 0)
         flat = np.asarray(observation).ravel()
-        return np.concatenate([flat, crop.ravel(), compass.ravel()]).astype(np.uint8)
+        parts = [flat, crop.ravel(), compass.ravel()]
+        if self.visits:
+            visits = self.seen_map.visits
+            here = visits[ax, ay, base.agent_dir]
+            fx, fy = ax + dx, ay + dy
+            inside_ahead = 0 <= fx < base.width and 0 <= fy < base.height
+            ahead_count = int(visits[fx, fy].sum()) if inside_ahead else 0
+            parts.append(np.array([here >= n for n in POSE_VISITS], dtype=np.float32))
+            parts.append(np.array([ahead_count >= n for n in AHEAD_VISITS], dtype=np.float32))
+        return np.concatenate(parts).astype(np.uint8)
 
 
 def with_memory(
@@ -190,13 +216,14 @@ def with_memory(
     :param env: a MiniGrid env with its dict observation.
     :param features: ``features(env) -> env`` with a flat vector (the egocentric
         features of :func:`~sb3_prl.envs.minigrid_base.minigrid_observation`).
-    :param memory: ``"none"``, ``"map"`` or ``"stack"`` (see the module docstring).
+    :param memory: ``"none"``, ``"map"``, ``"visits"`` or ``"stack"`` (see the module
+        docstring).
     """
     if memory not in MEMORIES:
         raise ValueError(f"memory must be one of {MEMORIES}, got {memory!r}")
-    if memory == "map":
+    if memory in ("map", "visits"):
         seen = SeenMap(env)
-        return SeenMapFeatures(features(seen), seen, map_size)
+        return SeenMapFeatures(features(seen), seen, map_size, visits=memory == "visits")
     flat = features(env)
     if memory == "stack":
         if stack < 1:
@@ -207,8 +234,10 @@ def with_memory(
 
 
 def memory_name(memory: str, map_size: int = MAP_SIZE, stack: int = STACK) -> str:
-    """How results name an observation's memory: ``"map13"``, ``"stack4"``, ``"none"``."""
-    return {"map": f"map{map_size}", "stack": f"stack{stack}"}.get(memory, "none")
+    """How results name an observation's memory: ``"map13"``, ``"visits13"``,
+    ``"stack4"``, ``"none"``."""
+    names = {"map": f"map{map_size}", "visits": f"visits{map_size}", "stack": f"stack{stack}"}
+    return names.get(memory, "none")
 
 
 __all__: Sequence[str] = (
