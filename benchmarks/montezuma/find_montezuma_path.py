@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+
 from sb3_prl.envs.montezuma import ENV_ID, RAM_BYTES, make_montezuma_base_env
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
@@ -91,15 +93,18 @@ def cell_key(ram: Any, size: int) -> tuple[int, ...]:
     )
 
 
+def base_env(args: Args) -> gym.Env:
+    """The bare RAM game, with the search's frameskip and sticky actions."""
+    ale_kwargs = {
+        "frameskip": args.frameskip,
+        "repeat_action_probability": args.repeat_action_probability,
+    }
+    return make_montezuma_base_env("ram", ale_kwargs=ale_kwargs)
+
+
 def replay(args: Args, actions: list[int]) -> tuple[float, list[tuple[int, float]]]:
     """Replay from reset; return the total reward and the (step, reward) of each reward."""
-    env = make_montezuma_base_env(
-        "ram",
-        ale_kwargs={
-            "frameskip": args.frameskip,
-            "repeat_action_probability": args.repeat_action_probability,
-        },
-    )
+    env = base_env(args)
     env.reset(seed=args.seed)
     total, rewards = 0.0, []
     for step, action in enumerate(actions):
@@ -115,13 +120,7 @@ def replay(args: Args, actions: list[int]) -> tuple[float, list[tuple[int, float
 
 def main(args: Args) -> None:
     rng = random.Random(args.seed)
-    env = make_montezuma_base_env(
-        "ram",
-        ale_kwargs={
-            "frameskip": args.frameskip,
-            "repeat_action_probability": args.repeat_action_probability,
-        },
-    )
+    env = base_env(args)
     env.reset(seed=args.seed)
     ale = env.unwrapped.ale  # type: ignore[attr-defined]
     lives = int(ale.getRAM()[RAM_BYTES["lives"]])
