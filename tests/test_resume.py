@@ -14,7 +14,7 @@ import pytest
 from stable_baselines3 import DQN
 
 from sb3_prl.run.cli import main
-from sb3_prl.run.run_folder import lock_path
+from sb3_prl.run.lock import lock_path
 from sb3_prl.run.training import checkpoints
 
 

@@ -25,14 +25,8 @@ from stable_baselines3.common.monitor import load_results
 
 from sb3_prl.common.errors import CheckpointWriteError, ConfigError
 from sb3_prl.run.cli import main
-from sb3_prl.run.run_folder import (
-    RunLockedError,
-    cut_monitor_logs,
-    lock_path,
-    logging_monitors,
-    monitor_logs,
-    run_lock,
-)
+from sb3_prl.run.lock import RunLockedError, lock_path, run_lock
+from sb3_prl.run.run_folder import cut_monitor_logs, logging_monitors, monitor_logs
 from sb3_prl.run.training import TrainConfig, checkpoints, load_config, train
 
 ENV_ID = "sb3_prl/KeyDoor-PRL-v0"

@@ -19,8 +19,18 @@ four feature vectors); see :mod:`sb3_prl.envs.minigrid_memory`.
 Appends one record per (test env id, method, seed) to
 benchmarks/results/minigrid_large.json (a record with the same train set, test set,
 method, memory, steps and seed is replaced), each with its training curve (success of
-the last 100 training games) and the exact command; ``--plot`` redraws
-benchmarks/results/minigrid_large_{family}.png from every record.
+the last 100 training games), its evaluation curve (``--eval-every``: greedy and
+ε 0.05 success on ``--eval-games`` unseen layouts, with the steps and wall time) and the
+exact command; ``--plot`` redraws benchmarks/results/minigrid_large_{family}.png from
+every record.
+
+A DQN run (prl-dqn, dqn) keeps checkpoints in its run folder (``--run-dir``, by default
+runs/minigrid_large/<its settings>/): the model and its replay buffer every
+``--checkpoint-min`` minutes of wall time and on Ctrl-C or SIGTERM
+(:class:`sb3_prl.run.run_folder.RunCheckpoints`), and both curves as they grow. The same
+command run again continues from the newest checkpoint, with the exploration schedule
+and learning rate where they were, so a run of millions of steps can span any number of
+interruptions; ``--no-resume`` starts afresh.
 """
 
 from __future__ import annotations
@@ -43,17 +53,20 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_prl.common.contract import GAME_EPISODE
+from sb3_prl.common.errors import TrainingStopped
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.minigrid_base import make_base_env
 from sb3_prl.envs.minigrid_doorkey import make_doorkey_prl_env
 from sb3_prl.envs.minigrid_keycorridor import make_keycorridor_prl_env
 from sb3_prl.envs.minigrid_memory import memory_name
+from sb3_prl.run.run_folder import RunCheckpoints, checkpoints, stop_with_checkpoint
 from sb3_prl.studies.generalize_setup import DOORKEY_DQN, GAMMAS
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
 from script_args import parse_args
 
 OUT = Path(__file__).resolve().parents[1] / "results" / "minigrid_large.json"
+RUNS = Path("runs") / "minigrid_large"
 
 # The zero-shot study's DQN settings (docs/results.md) at PRL's gamma, for every DQN
 # method here.
@@ -89,8 +102,21 @@ class Args:
     test_seeds: int = 1000  # first of the 100 unseen test layouts
     games: int = 100  # test games per variant and evaluation mode
     max_subgoal_steps: int = 100  # PRL controller episode limit
+    eval_every: int = 0  # agent steps between evaluations during training (0: none)
+    eval_games: int = 50  # unseen layouts per evaluation during training, each mode
+    checkpoint_min: float = 10.0  # minutes of wall time between checkpoints (DQN methods)
+    resume: bool = True  # continue from the run folder's newest checkpoint, if any
+    run_dir: Path | None = None  # the run folder (default: runs/minigrid_large/<settings>)
     plot: bool = True  # redraw the family's PNG from every record
     out: Path = OUT  # the JSON the records go to (the PNG beside it)
+
+    def folder(self) -> Path:
+        """The run folder: one per family, variants, method, memory, steps and seed."""
+        if self.run_dir is not None:
+            return self.run_dir
+        memory = memory_name(self.memory, self.map_size, self.stack).replace(" ", "")
+        name = f"{self.family}-{self.train}-{self.method}-{memory}-{self.steps}-s{self.seed}"
+        return RUNS / name.replace(",", "+")
 
 
 def env_id(family: str, variant: str) -> str:
@@ -112,27 +138,83 @@ def make_env(args: Args, variant: str, seeds: range | None) -> gym.Env:
 
 
 class Curve(BaseCallback):
-    """Success of the last 100 training games, every ``every`` agent steps."""
+    """Success of the last 100 training games every ``every`` agent steps, and (every
+    ``eval_every`` steps) greedy and ε 0.05 success on unseen layouts, both written to
+    ``path`` as they come: a resumed run reads them back (:meth:`resume`) and keeps the
+    points up to its checkpoint."""
 
-    def __init__(self, every: int) -> None:
+    def __init__(self, args: Args, every: int, path: Path) -> None:
         super().__init__()
-        self.every, self.next = every, every
+        self.args, self.every, self.path = args, every, path
+        self.next_point, self.next_eval = every, args.eval_every or -1
         self.wins: deque[bool] = deque(maxlen=100)
         self.points: list[dict[str, float]] = []
+        self.evals: list[dict[str, float]] = []
+        self.wall_before = 0.0  # training wall time of the runs this one resumes
         self.start = time.perf_counter()
+
+    def resume(self, step: int) -> None:
+        """Take back the curves of an earlier run up to ``step`` (its checkpoint)."""
+        if not self.path.is_file():
+            return
+        saved = json.loads(self.path.read_text())
+        self.points = [p for p in saved["points"] if p["steps"] <= step]
+        self.evals = [p for p in saved["evals"] if p["steps"] <= step]
+        kept = [p for p in saved["points"] if p["steps"] <= step]
+        self.wins.extend(kept[-1]["wins"] if kept else [])
+        self.wall_before = float(kept[-1]["wall_s"]) if kept else 0.0
+        self.next_point = (step // self.every + 1) * self.every
+        if self.args.eval_every:
+            self.next_eval = (step // self.args.eval_every + 1) * self.args.eval_every
+
+    def wall_s(self) -> float:
+        """Training wall time so far, over every resumed part (evaluations included)."""
+        return self.wall_before + time.perf_counter() - self.start
 
     def _on_step(self) -> bool:
         for info in self.locals.get("infos", []):
             game = info.get(GAME_EPISODE, info.get("episode"))
             if game is not None:
                 self.wins.append(float(game["r"]) > 0)
-        if self.num_timesteps >= self.next:
-            self.next += self.every
+        step = self.num_timesteps
+        if step >= self.next_point:
+            self.next_point += self.every
             rate = float(np.mean(self.wins)) if self.wins else 0.0
-            speed = self.num_timesteps / (time.perf_counter() - self.start)
-            self.points.append({"steps": self.num_timesteps, "train_success": round(rate, 3)})
-            print(f"  {self.num_timesteps} steps: last 100 games {rate:.0%}, {speed:.0f} steps/s")
+            self.points.append(
+                {
+                    "steps": step,
+                    "train_success": round(rate, 3),
+                    "wall_s": round(self.wall_s(), 1),
+                    "wins": list(self.wins),
+                }
+            )
+            print(f"  {step} steps: last 100 games {rate:.0%}, {self.wall_s():.0f} s", flush=True)
+            self._write()
+        if 0 < self.next_eval <= step:
+            self.next_eval += self.args.eval_every
+            self._evaluate(step)
         return True
+
+    def _evaluate(self, step: int) -> None:
+        row: dict[str, float] = {"steps": step}
+        for variant in (v for v in self.args.test.split(",") if v):
+            for name, eps in (("greedy", 0.0), ("eps005", 0.05)):
+                rate = evaluate(self.args, self.model, variant, eps, self.args.eval_games)
+                row[f"{variant}_{name}"] = rate
+        row["wall_s"] = round(self.wall_s(), 1)
+        self.evals.append(row)
+        print(f"  {step} steps, evaluation: {row}", flush=True)
+        self._write()
+
+    def _write(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        partial = self.path.with_suffix(".partial")
+        partial.write_text(json.dumps({"points": self.points, "evals": self.evals}))
+        partial.replace(self.path)
+
+    def curve(self) -> list[dict[str, float]]:
+        """The training curve as a record keeps it (without the games behind each point)."""
+        return [{k: v for k, v in p.items() if k != "wins"} for p in self.points]
 
 
 class RecurrentPlayer:
@@ -161,15 +243,25 @@ class GameStarts(gym.Wrapper):
         return self.env.reset(**kwargs)
 
 
-def train(args: Args, variants: list[str]) -> tuple[Any, Curve, float]:
+def train(args: Args, variants: list[str]) -> tuple[Any, Curve]:
+    """Train the method; a DQN method resumes from, and keeps, the run folder's checkpoints."""
     seeds = range(args.train_seeds)
     copies = PPO_ENVS // len(variants) if args.method.endswith("ppo") else 1
     makers = [
         (lambda v=variant: make_env(args, v, seeds)) for variant in variants for _ in range(copies)
     ]
     venv = DummyVecEnv(makers)
+    folder = args.folder()
+    curve = Curve(args, max(args.steps // 30, 1), folder / "curves.json")
     model: Any
-    if args.method.endswith("dqn"):
+    found = checkpoints(folder) if args.resume and args.method.endswith("dqn") else []
+    if found:
+        step, model_zip, buffer = found[0]
+        model = DQN.load(model_zip, env=venv, device="cpu")
+        model.load_replay_buffer(buffer)
+        curve.resume(step)
+        print(f"  resumed from the checkpoint of step {step} in {folder}", flush=True)
+    elif args.method.endswith("dqn"):
         policy = "MultiInputPolicy" if args.method == "prl-dqn" else "MlpPolicy"
         model = DQN(policy, venv, seed=args.seed, **DQN_PARAMS)
     elif args.method == "ppo":
@@ -178,21 +270,32 @@ def train(args: Args, variants: list[str]) -> tuple[Any, Curve, float]:
         from sb3_contrib import RecurrentPPO
 
         model = RecurrentPPO("MlpLstmPolicy", venv, seed=args.seed, **PPO_PARAMS)
-    curve = Curve(max(args.steps // 30, 1))
-    start = time.perf_counter()
-    model.learn(args.steps, callback=curve)
-    return model, curve, time.perf_counter() - start
+    if not args.method.endswith("dqn"):
+        model.learn(args.steps, callback=curve)
+        return model, curve
+    again = "the same command (python benchmarks/minigrid/minigrid_large.py ...)"
+    keeper = RunCheckpoints(
+        0, folder, keep=1, every_s=60 * args.checkpoint_min, resume_command=again
+    )
+    with stop_with_checkpoint(keeper):
+        model.learn(
+            args.steps - model.num_timesteps,
+            callback=[curve, keeper],
+            reset_num_timesteps=not found,  # a resumed schedule runs on to args.steps
+        )
+    return model, curve
 
 
-def evaluate(args: Args, model: Any, variant: str, epsilon: float) -> float:
+def evaluate(args: Args, model: Any, variant: str, epsilon: float, games: int) -> float:
+    """Success over ``games`` unseen layouts of ``variant`` (from seed ``test_seeds`` on)."""
     env = make_env(args, variant, None)
     player = model
     if args.method == "recurrent-ppo":
         env = starts = GameStarts(env)
         player = RecurrentPlayer(model, starts)
-    games = evaluate_games(player, env, args.games, seed=args.test_seeds, epsilon=epsilon)
+    played = evaluate_games(player, env, games, seed=args.test_seeds, epsilon=epsilon)
     env.close()
-    return games.success_rate
+    return played.success_rate
 
 
 def save(records: list[dict[str, Any]], out: Path = OUT) -> None:
@@ -248,10 +351,15 @@ def main() -> int:
         f"{args.method} ({memory_name(args.memory, args.map_size, args.stack)}) "
         f"on {train_variants}, {args.steps} steps, seed {args.seed}"
     )
-    model, curve, wall_s = train(args, train_variants)
+    try:
+        model, curve = train(args, train_variants)
+    except TrainingStopped as stopped:
+        print(stopped)
+        return 128 + stopped.signum
+    wall_s = curve.wall_s()
     records = []
     for variant in (v for v in args.test.split(",") if v):
-        greedy, noisy = (evaluate(args, model, variant, eps) for eps in (0.0, 0.05))
+        greedy, noisy = (evaluate(args, model, variant, eps, args.games) for eps in (0.0, 0.05))
         records.append(
             {
                 "family": args.family,
@@ -267,7 +375,8 @@ def main() -> int:
                 "greedy_success": greedy,
                 "eps005_success": noisy,
                 "train_wall_s": round(wall_s, 1),
-                "curve": curve.points,
+                "curve": curve.curve(),
+                "eval_curve": curve.evals,
                 "command": command,
             }
         )

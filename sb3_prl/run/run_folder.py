@@ -1,8 +1,7 @@
-"""A run folder's housekeeping: one run at a time, checkpoints that survive a crash or a
-full disk, and monitor CSVs that agree with the checkpoint a run resumes from.
+"""A run folder's housekeeping: checkpoints that survive a crash or a full disk, and
+monitor CSVs that agree with the checkpoint a run resumes from (one run at a time is
+:mod:`sb3_prl.run.lock`'s job).
 
-- :func:`run_lock` holds ``runs/<name>.lock`` (the holder's PID) while a run trains
-  (:mod:`sb3_prl.run.lock`, its names importable from here too).
 - :class:`RunCheckpoints` is SB3's :class:`CheckpointCallback` (its file names, the
   model and its replay buffer) written atomically, the last few kept, and saved once the
   step's transition is in the buffer.
@@ -33,11 +32,6 @@ from stable_baselines3.common.callbacks import CheckpointCallback
 from stable_baselines3.common.monitor import Monitor, ResultsWriter
 
 from sb3_prl.common.errors import CheckpointWriteError, TrainingStopped
-
-# The lock moved to its own module; its names are still importable from here.
-from sb3_prl.run.lock import RunLockedError as RunLockedError
-from sb3_prl.run.lock import lock_path as lock_path
-from sb3_prl.run.lock import run_lock as run_lock
 
 DISK_FULL = {errno.ENOSPC, errno.EFBIG, getattr(errno, "EDQUOT", errno.ENOSPC)}
 _STEP = re.compile(r"model_\D*?(\d+)_steps")  # every file of a checkpoint, any algorithm's
@@ -89,6 +83,8 @@ class RunCheckpoints(CheckpointCallback):
     :param env: the training env, whose logging Monitor the game in progress is read from.
     :param every_s: seconds of wall time between checkpoints when ``save_freq`` is 0.
     :param clock: the wall clock, in seconds (a test's own).
+    :param resume_command: what a stopped run's messages tell the user to run to
+        continue (default ``sb3-prl train --resume RUN_DIR``; a script its own command).
     :raises CheckpointWriteError: in one line, when a checkpoint cannot be written.
     """
 
@@ -100,6 +96,7 @@ class RunCheckpoints(CheckpointCallback):
         env: gym.Env | None = None,
         every_s: float = 0.0,
         clock: Callable[[], float] = time.monotonic,
+        resume_command: str | None = None,
     ):
         super().__init__(
             max(1, save_freq),
@@ -119,6 +116,7 @@ class RunCheckpoints(CheckpointCallback):
         self.by_steps = save_freq > 0
         self.every_s = every_s
         self.clock = clock
+        self.resume_command = resume_command or f"sb3-prl train --resume {run_dir}"
         self.write_s: list[float] = []  # how long each checkpoint took to write
         self._saved_at = 0
         self._due_at = 0.0  # time.monotonic() of the next timed checkpoint
@@ -156,8 +154,7 @@ class RunCheckpoints(CheckpointCallback):
             self._saved_at = step
         name = signal.Signals(self._stop_signal or signal.SIGINT).name
         left = (
-            f"the checkpoint of step {step} is whole: continue with "
-            f"sb3-prl train --resume {self.run_dir}"
+            f"the checkpoint of step {step} is whole: continue with {self.resume_command}"
             if any(found[0] == step for found in checkpoints(self.run_dir))
             else "no checkpoint was written"
         )
@@ -215,18 +212,21 @@ class RunCheckpoints(CheckpointCallback):
         prune_checkpoints(self.run_dir, step, self.keep)
 
     def _failure(self, path: Path, step: int, error: OSError) -> str:
-        return write_failure(path, f"the checkpoint of step {step}", self.run_dir, step, error)
+        what = f"the checkpoint of step {step}"
+        return write_failure(path, what, self.run_dir, step, error, self.resume_command)
 
 
-def write_failure(path: Path, what: str, run_dir: Path, step: int, error: OSError) -> str:
+def write_failure(
+    path: Path, what: str, run_dir: Path, step: int, error: OSError, resume: str | None = None
+) -> str:
     """One line: the file, what failed, and what is left to resume from (the newest
-    whole checkpoint before ``step``)."""
+    whole checkpoint before ``step``, and ``resume``: the command that continues)."""
     code = errno.errorcode.get(error.errno or 0, "")
     cause = "the disk is full" if error.errno in DISK_FULL else "it cannot be written"
     before = [found for found in checkpoints(run_dir) if found[0] < step]
     left = (
         f"the checkpoint of step {before[0][0]} is whole: free space, then "
-        f"sb3-prl train --resume {run_dir}"
+        f"{resume or f'sb3-prl train --resume {run_dir}'}"
         if before
         else "there is no earlier checkpoint to resume from"
     )
