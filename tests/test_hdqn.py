@@ -195,9 +195,8 @@ def test_greedy_predictions_are_the_argmax_of_the_q_networks(trained: HDQN) -> N
             meta_q = trained.meta_policy.q_net(trained.meta_policy.obs_to_tensor(meta_obs)[0])
         meta_q = meta_q.numpy()[0]
         expected = int(np.where(allowed, meta_q, -np.inf).argmax())
-        if trained.meta == "planner":  # no mask by default: all subgoals
-            expected = int(meta_q.argmax())
-        assert int(trained.predict_subgoal(obs)) == expected
+        assert int(trained.predict_subgoal(obs, allowed)) == expected
+        assert int(trained.predict_subgoal(obs)) == int(meta_q.argmax())  # no mask: all
 
 
 def test_learned_meta_controller_only_picks_applicable_subgoals(trained: HDQN) -> None:
@@ -228,7 +227,10 @@ class RecordSteps(BaseCallback):
 
 
 def test_meta_transitions_hold_the_state_at_the_choice_and_at_the_episode_end() -> None:
-    env = gym.make(ENV_ID)
+    """... and the mask that the TD target maximises over: the env's at s' itself, asked
+    of the env when the game goes on, read from the game's last info when it was cut
+    short (the VecEnv has reset it since), and empty when it ended (no bootstrap)."""
+    env = gym.make(ENV_ID, max_game_steps=60)
     model = HDQN("HDQNPolicy", env, seed=1, **keydoor_hyperparams(learning_starts=200))
     recorder = RecordSteps()
     model.learn(1_000, callback=recorder)
@@ -250,7 +252,7 @@ def test_meta_transitions_hold_the_state_at_the_choice_and_at_the_episode_end() 
     encode_subgoal = env.get_wrapper_attr("encoding").encode_subgoal
     assert buffer.size() == len(expected) > 100
     starts_of_next = [e[0] for e in expected[1:]]
-    games_ended = 0
+    games_ended, cut_short = 0, 0
     for row, (start, subgoal, total, end, game_ended, info) in enumerate(expected):
         for key in ("observation", "achieved_goal"):
             np.testing.assert_array_equal(buffer.observations[key][row, 0], start[key])
@@ -270,13 +272,39 @@ def test_meta_transitions_hold_the_state_at_the_choice_and_at_the_episode_end() 
         np.testing.assert_array_equal(
             buffer.next_observations["achieved_goal"][row, 0], wrapper_encoding
         )
+        # the subgoals allowed at s', from the detector's facts there; none after a game
+        state = frozenset(keydoor_atoms(env, None, info))
+        allowed = [task.action_by_name[name].applicable(state) for name in model.subgoal_names]
+        mask = np.zeros(len(allowed)) if game_ended else np.array(allowed)
+        np.testing.assert_array_equal(buffer.next_observations["subgoal_mask"][row, 0], mask)
+        cut_short += "game_episode" in info and not game_ended
         # ... and not the first observation of a new game after it
         if "game_episode" in info and row < len(starts_of_next):
             games_ended += 1
             new_game = starts_of_next[row]["observation"]
             if not np.array_equal(new_game, end["observation"]):
                 assert not np.array_equal(buffer.next_observations["observation"][row, 0], new_game)
-    assert games_ended >= 5
+    assert games_ended >= 5 and cut_short >= 1 and sum(e[4] for e in expected) >= 1
+
+
+def test_the_meta_settings_are_kept_once_in_the_meta_controller(tmp_path: Path) -> None:
+    model = HDQN("HDQNPolicy", gym.make(ENV_ID), meta_batch_size=8, meta_gamma=0.8)
+    meta = model.meta_controller
+    assert (model.meta_batch_size, meta.batch_size, model.meta_gamma) == (8, 8, 0.8)
+    assert not any(
+        name.startswith("meta_")
+        and name != "meta_controller"
+        and name != "meta_policy"
+        and name != "meta_net_arch"
+        for name in vars(model)
+    )
+    model.meta_batch_size = 16  # a setting written where it is read
+    assert meta.batch_size == 16
+    model.save(tmp_path / "hdqn.zip")
+    assert not any(name.startswith("meta_b") for name in vars(model))  # the save's record, gone
+    loaded = HDQN.load(tmp_path / "hdqn.zip")
+    assert (loaded.meta_controller.batch_size, loaded.meta_controller.gamma) == (16, 0.8)
+    assert HDQN.load(tmp_path / "hdqn.zip", meta_batch_size=4).meta_controller.batch_size == 4
 
 
 def test_by_default_each_subgoal_explores_by_h_dqns_rule() -> None:

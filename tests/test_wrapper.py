@@ -305,6 +305,37 @@ def test_set_subgoal_lets_a_meta_controller_choose() -> None:
         env.set_subgoal(Subgoal(frozenset({"(door-open)"})))
 
 
+def test_a_game_cut_short_reports_the_subgoals_its_last_state_allows() -> None:
+    """A VecEnv resets a finished game at once, so a meta-controller that bootstraps from
+    the game's last state cannot ask the env about it: the env says it in the info, in
+    the kinds asked for, and only where a game was cut short (nothing follows a won one)."""
+    env = make(max_game_steps=3)
+    env.reset(seed=0)
+    for _ in range(3):
+        info = env.step(LEFT)[4]
+    assert "game_episode" in info and "final_subgoals" not in info  # not asked for: not paid
+    env.configure(final_subgoals=("candidates", "applicable", "all"))
+    env.reset()
+    for _ in range(3):
+        info = env.step(LEFT)[4]
+    assert info["game_episode"]["truncated"]
+    assert info["final_subgoals"] == {  # the env's own answers at that last state
+        "candidates": env.candidate_subgoals(),
+        "applicable": env.task_subgoals(True),
+        "all": env.task_subgoals(False),
+    }
+    assert 0 < len(info["final_subgoals"]["applicable"]) < len(info["final_subgoals"]["all"])
+    won = make()
+    won.configure(final_subgoals=("applicable",))
+    won.reset(seed=3)
+    while "game_episode" not in (info := won.step(move_towards(won))[4]):
+        assert "final_subgoals" not in info
+        won.reset()
+    assert info["is_success"] and "final_subgoals" not in info
+    with pytest.raises(ValueError, match=r"unknown kind\(s\) \['applicable-now'\]"):
+        env.configure(final_subgoals=("applicable-now",))
+
+
 def test_one_episode_per_game_when_asked() -> None:
     env = make(end_on_subgoal=False)
     env.reset(seed=3)

@@ -60,6 +60,10 @@ HINDSIGHT_REWARDS: Final = "hindsight_rewards"
 SUBGOAL_EPISODE_IS_SUCCESS: Final = "subgoal_episode_is_success"
 # Only under SubgoalCurriculum, in a reset's info: how the attempt started.
 CURRICULUM_START: Final = "curriculum_start"
+# Only at a game cut short (truncated), and only the kinds that configure(final_subgoals=)
+# asked for: the subgoals its last state allows, {kind: names}, kinds of SUBGOAL_CHOICES.
+# A meta-controller bootstraps from that state, which a VecEnv's auto-reset leaves behind.
+FINAL_SUBGOALS: Final = "final_subgoals"
 INFO_KEYS: Final = (
     EXTRINSIC_REWARD,
     SUBGOAL,
@@ -76,6 +80,7 @@ INFO_KEYS: Final = (
     HINDSIGHT_REWARDS,
     SUBGOAL_EPISODE_IS_SUCCESS,
     CURRICULUM_START,
+    FINAL_SUBGOALS,
 )
 """Every key a PRL env (or a wrapper of the package around one) may write into ``info``."""
 
@@ -262,3 +267,11 @@ SUBGOAL_ENV_MEMBERS: Final = (
 SET_SUBGOAL: Final = "set_subgoal"
 CANDIDATE_SUBGOALS: Final = "candidate_subgoals"
 TASK_SUBGOALS: Final = "task_subgoals"
+SUBGOAL_CHOICES: Final[dict[str, tuple[str, tuple[bool, ...]]]] = {
+    "candidates": (CANDIDATE_SUBGOALS, ()),
+    "applicable": (TASK_SUBGOALS, (True,)),
+    "all": (TASK_SUBGOALS, (False,)),
+}
+"""The kinds of subgoal list a :class:`SubgoalEnv` gives, each as the member that gives it
+and that member's arguments: the planner's candidates, the task's actions applicable
+now, all of the task's actions. Asked of a live env, and named in ``FINAL_SUBGOALS``."""

@@ -136,6 +136,7 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.hindsight, self.check_finite = hindsight, bool(check_finite)
         goal = spaces.Box(-1.0, 1.0, shape=(len(self.encoding),), dtype=np.float32)
         self.observation_space = spaces.Dict(goal_dict(env.observation_space, goal, goal))
+        self.final_subgoals: tuple[str, ...] = ()  # kinds reported at a game cut short
         self._obs: Any = None
         self._info: dict[str, Any] = {}
 
@@ -187,11 +188,17 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         intrinsic_reward: float | None = None,
         step_penalty: float | None = None,
         deviation_penalty: float | None = None,
+        final_subgoals: Iterable[str] | None = None,
     ) -> None:
         """Change settings of a running env (a sweep's trial does), each in the piece that
         reads it, so that no copy can disagree with the value in use. None leaves one as is.
 
         Through a VecEnv: ``venv.env_method("configure", step_penalty=0.01)``.
+
+        :param final_subgoals: kinds of :data:`~sb3_prl.common.contract.SUBGOAL_CHOICES`
+            to report in ``info["final_subgoals"]`` when a game is cut short (HDQN asks
+            for its meta-controller's: a VecEnv's auto-reset leaves that state behind
+            before anyone can ask the env about it); ``()``: none.
         """
         if max_subgoal_steps is not None:
             if int(max_subgoal_steps) < 1:
@@ -203,6 +210,15 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self.reward.step_penalty = float(step_penalty)
         if deviation_penalty is not None:
             self.reward.deviation_penalty = float(deviation_penalty)
+        if final_subgoals is not None:
+            kinds = tuple(final_subgoals)
+            unknown = sorted(set(kinds) - set(keys.SUBGOAL_CHOICES))
+            if unknown:
+                raise ValueError(
+                    f"final_subgoals: unknown kind(s) {unknown}; "
+                    f"the kinds are {sorted(keys.SUBGOAL_CHOICES)}"
+                )
+            self.final_subgoals = kinds
 
     # ------------------------------------------------------------------ the symbolic state
     def symbolic_state(self, obs: Any, info: dict[str, Any]) -> State:
@@ -253,6 +269,12 @@ class PlannerGuidedWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             if not base_ended:  # the goal or max_game_steps ended it: tell the base's Monitor
                 close_monitor_episode(self.env, info)
             self.games.finish(info, progress.goal_holds, cut_short, replans)
+            if cut_short and self.final_subgoals:
+                info[keys.FINAL_SUBGOALS] = {
+                    kind: getattr(self, member)(*args)
+                    for kind in self.final_subgoals
+                    for member, args in [keys.SUBGOAL_CHOICES[kind]]
+                }
         if self.end_on_subgoal:
             decided = self.reward.terminates(progress.achieved, progress.deviated, progress.timeout)
             ends = terminated or decided or (game_over and not truncated)

@@ -23,7 +23,7 @@ from stable_baselines3.dqn.policies import DQNPolicy
 
 from sb3_prl.learn.dqn import PRLDQN
 from sb3_prl.learn.exploration import SubgoalExploration
-from sb3_prl.learn.hdqn.meta import MetaDQN, meta_buffer_path
+from sb3_prl.learn.hdqn.meta import MetaDQN, choice_kinds, meta_buffer_path
 from sb3_prl.learn.hdqn.policies import (
     MASK_KEY,
     META_KEYS,
@@ -40,13 +40,17 @@ MetaMode = Literal["learned", "planner"]
 META_MODES: tuple[str, ...] = ("learned", "planner")
 METHOD_NAMES: dict[str, str] = {"learned": "h-dqn", "planner": "sorl-style"}
 __all__ = ["HDQN", "MASK_KEY", "META_KEYS", "META_MODES", "METHOD_NAMES"]
-# HDQN's attributes that its MetaDQN takes (as SB3 DQN's arguments, less "meta_"): the
-# meta-controller's own settings, and the controller's where both levels share one.
-META_DQN_SETTINGS = (
+META_SETTINGS: tuple[str, ...] = (
     "meta_learning_rate", "meta_buffer_size", "meta_learning_starts", "meta_batch_size",
-    "tau", "meta_gamma", "meta_target_update_interval", "meta_exploration_fraction",
-    "meta_exploration_initial_eps", "meta_exploration_final_eps", "max_grad_norm", "device",
+    "meta_gamma", "meta_gradient_steps", "meta_target_update_interval",
+    "meta_exploration_fraction", "meta_exploration_initial_eps", "meta_exploration_final_eps",
 )  # fmt: skip
+"""HDQN's settings of its meta-controller, each the MetaDQN attribute less ``meta_``. They
+are kept once, in the MetaDQN: HDQN reads and writes them there (properties), and holds
+them itself only from its ``__init__`` (or SB3's load) until ``_setup_model`` hands them
+over, and while :meth:`HDQN.save` writes them into the zip."""
+SHARED_SETTINGS: tuple[str, ...] = ("tau", "max_grad_norm", "device")
+"""The controller's settings that the meta-controller uses too."""
 
 
 class HDQN(PRLDQN):
@@ -111,6 +115,17 @@ class HDQN(PRLDQN):
     subgoal_exploration: SubgoalExploration
     meta_controller: MetaDQN
     meta_policy: MetaPolicy
+    # META_SETTINGS, properties of meta_controller (set below the class)
+    meta_learning_rate: float | Schedule
+    meta_buffer_size: int
+    meta_learning_starts: int
+    meta_batch_size: int
+    meta_gamma: float
+    meta_gradient_steps: int
+    meta_target_update_interval: int
+    meta_exploration_fraction: float
+    meta_exploration_initial_eps: float
+    meta_exploration_final_eps: float
 
     def __init__(
         self,
@@ -155,28 +170,29 @@ class HDQN(PRLDQN):
         if subgoal_exploration is None:
             subgoal_exploration = self._hdqn_exploration()
         self.subgoal_exploration = subgoal_exploration
-        # the meta-controller's own settings, each the controller's unless given
-        self.meta_learning_rate = _given(meta_learning_rate, self.learning_rate)
-        self.meta_buffer_size = meta_buffer_size
-        self.meta_batch_size = meta_batch_size
-        self.meta_learning_starts = meta_learning_starts
-        self.meta_gamma = _given(meta_gamma, self.gamma)
-        self.meta_gradient_steps = meta_gradient_steps
-        self.meta_target_update_interval = _given(
-            meta_target_update_interval, self.target_update_interval
+        # The meta-controller's own settings, each the controller's unless given, held
+        # here only until _setup_model builds the MetaDQN with them (see META_SETTINGS).
+        self.__dict__.update(
+            meta_learning_rate=_given(meta_learning_rate, self.learning_rate),
+            meta_buffer_size=meta_buffer_size,
+            meta_batch_size=meta_batch_size,
+            meta_learning_starts=meta_learning_starts,
+            meta_gamma=_given(meta_gamma, self.gamma),
+            meta_gradient_steps=meta_gradient_steps,
+            meta_target_update_interval=_given(
+                meta_target_update_interval, self.target_update_interval
+            ),
+            meta_exploration_fraction=_given(meta_exploration_fraction, self.exploration_fraction),
+            meta_exploration_initial_eps=meta_exploration_initial_eps,
+            meta_exploration_final_eps=meta_exploration_final_eps,
         )
-        fraction = _given(meta_exploration_fraction, self.exploration_fraction)
-        self.meta_exploration_fraction = fraction
-        self.meta_exploration_initial_eps = meta_exploration_initial_eps
-        self.meta_exploration_final_eps = meta_exploration_final_eps
         self.meta_net_arch = [64, 64] if meta_net_arch is None else meta_net_arch
         self.subgoal_names: list[str] = []
-        self.subgoal_preconditions = np.zeros((0, 0), dtype=np.float32)
         if self.env is not None:
             check_goal_space(self.observation_space)
             check_subgoal_env(self.env)
             task = self.env.get_attr("task", indices=[0])[0]
-            self.subgoal_names, self.subgoal_preconditions = read_subgoals(task, subgoals)
+            self.subgoal_names = read_subgoals(task, subgoals)
         if _init_setup_model:
             self._setup_model()
 
@@ -200,11 +216,12 @@ class HDQN(PRLDQN):
             self.subgoal_exploration = self._hdqn_exploration()
         super()._setup_model()
         assert isinstance(self.observation_space, spaces.Dict)
-        settings = {name.removeprefix("meta_"): getattr(self, name) for name in META_DQN_SETTINGS}
+        # The settings given to __init__, or set by SB3's load from the zip, handed over.
+        settings = {name.removeprefix("meta_"): self.__dict__.pop(name) for name in META_SETTINGS}
+        settings |= {name: getattr(self, name) for name in SHARED_SETTINGS}
         self.meta_controller = MetaDQN(
             self.observation_space,
             self.subgoal_names,
-            self.subgoal_preconditions,
             mode=self.meta,
             mask_subgoals=self.mask_subgoals,
             net_arch=self.meta_net_arch,
@@ -215,6 +232,21 @@ class HDQN(PRLDQN):
         # and the phase of its target updates.
         self.meta_controller.continue_from(self._n_calls, self._current_progress_remaining)
         self.meta_policy = self.meta_controller.policy  # saved beside the controller's policy
+
+    def save(
+        self,
+        path: str | Path | io.BufferedIOBase,
+        exclude: Any = None,
+        include: Any = None,
+    ) -> None:
+        """SB3's save, with the meta-controller's settings (which SB3's load hands back to
+        ``_setup_model``) written into the zip from where they are kept, the MetaDQN."""
+        self.__dict__.update({name: getattr(self, name) for name in META_SETTINGS})
+        try:
+            super().save(path, exclude, include)
+        finally:
+            for name in META_SETTINGS:
+                self.__dict__.pop(name, None)
 
     def set_env(self, env: GymEnv, force_reset: bool = True) -> None:
         """A new env, checked as at construction; pending meta transitions are dropped."""
@@ -235,8 +267,14 @@ class HDQN(PRLDQN):
         result = super()._setup_learn(
             total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
         )
+        assert self.env is not None
+        # A game cut short is left behind by the auto-reset before the env can be asked
+        # about its last state, which the meta transition bootstraps from: the env reports
+        # it instead, in the meta-controller's kinds (MetaDQN.end).
+        kinds = choice_kinds(self.meta, self.mask_subgoals)
+        self.env.env_method("configure", final_subgoals=kinds)
         if env_resets or not self.meta_controller.transitions_open(self.n_envs):
-            assert self.env is not None and isinstance(self._last_obs, dict)
+            assert isinstance(self._last_obs, dict)
             self.meta_controller.open_transitions(self.n_envs)
             for index in range(self.n_envs):
                 self.meta_controller.begin_in(self.env, index, self._last_obs)
@@ -303,9 +341,8 @@ class HDQN(PRLDQN):
     # ------------------------------------------------------------------ training
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         super().train(gradient_steps, batch_size)
-        self.meta_controller.train_meta(
-            self.meta_gradient_steps, self._current_progress_remaining, self.logger
-        )
+        meta = self.meta_controller
+        meta.train_meta(meta.gradient_steps, self._current_progress_remaining, self.logger)
 
     def learn(
         self: SelfHDQN,
@@ -353,6 +390,23 @@ class HDQN(PRLDQN):
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         state_dicts, tensors = super()._get_torch_save_params()
         return [*state_dicts, "meta_policy", "meta_policy.optimizer"], tensors
+
+
+def _meta_setting(name: str) -> property:
+    """HDQN's ``name`` as a property of its MetaDQN's ``name`` less ``meta_``."""
+    own = name.removeprefix("meta_")
+
+    def get(self: HDQN) -> Any:
+        return getattr(self.meta_controller, own)
+
+    def set_(self: HDQN, value: Any) -> None:
+        setattr(self.meta_controller, own, value)
+
+    return property(get, set_, doc=f"The meta-controller's ``{own}`` (kept there).")
+
+
+for _name in META_SETTINGS:
+    setattr(HDQN, _name, _meta_setting(_name))
 
 
 def _given(value: Setting | None, default: Setting) -> Setting:

@@ -4,9 +4,11 @@
 the controller episodes of :class:`~sb3_prl.learn.hdqn.HDQN`'s envs. It decides which
 subgoals are allowed, chooses among them, collects each episode's transition from what
 HDQN tells it (episode begun, reward, episode ended), and learns on HDQN's clock.
-Its update is SB3's own. Beside it, the pure pieces: the preconditions as a mask of the
-subgoals allowed, the masked ε-greedy choice, and where the meta replay buffer is saved
-(the check of the env it drives and the subgoal list are in
+Its update is SB3's own. The subgoals allowed come from one source, the env: asked live
+at every choice, and read from ``info["final_subgoals"]`` where a game was cut short
+(the state a truncated transition bootstraps from, which the VecEnv's auto-reset has
+left behind). Beside it, the pure pieces: the masked ε-greedy choice, and where the
+meta replay buffer is saved (the check of the env it drives and the subgoal list are in
 :mod:`~sb3_prl.learn.hdqn.subgoals`). ``docs/hdqn.md`` tells the whole story.
 """
 
@@ -33,10 +35,16 @@ from sb3_prl.learn.hdqn.policies import MASK_KEY, META_KEYS, MetaPolicy, meta_sp
 _LOG_NAMES = {"rollout/exploration_rate": "rollout/meta_exploration_rate"}
 
 
-def precondition_mask(preconditions: np.ndarray, achieved_goal: np.ndarray) -> np.ndarray:
-    """Subgoals whose preconditions all hold in the state ``achieved_goal`` encodes."""
-    holds = (np.asarray(achieved_goal, dtype=np.float32).reshape(-1) > 0.5).astype(np.float32)
-    return preconditions @ holds >= preconditions.sum(axis=1) - 0.5
+def choice_kinds(mode: str, mask_subgoals: bool) -> tuple[str, ...]:
+    """The kinds of subgoal list (:data:`~sb3_prl.common.contract.SUBGOAL_CHOICES`) a
+    meta-controller chooses from, in order: the first that names any subgoal is the one.
+
+    The planner's candidates (``"planner"``); else the task's actions applicable now
+    (``mask_subgoals``), or all of the task's where none is (a dead end); else all.
+    """
+    if mode == "planner":
+        return ("candidates",)
+    return ("applicable", "all") if mask_subgoals else ("all",)
 
 
 def masked_choice(
@@ -77,7 +85,6 @@ class MetaDQN(DQN):
 
     :param goal_space: PRL's goal-augmented Dict space of the controller.
     :param subgoal_names: the subgoals to choose among, as :func:`read_subgoals` gives them.
-    :param preconditions: their preconditions as goal-slot masks, from :func:`read_subgoals`.
     :param mode: ``"learned"`` (among all subgoals, masked by ``mask_subgoals``) or
         ``"planner"`` (among the planner's candidates).
     :param mask_subgoals: in ``"learned"`` mode, only subgoals whose preconditions hold.
@@ -95,7 +102,6 @@ class MetaDQN(DQN):
         self,
         goal_space: spaces.Dict,
         subgoal_names: list[str],
-        preconditions: np.ndarray,
         mode: str,
         mask_subgoals: bool,
         net_arch: list[int],
@@ -111,7 +117,6 @@ class MetaDQN(DQN):
             **kwargs,
         )
         self.subgoal_names = subgoal_names
-        self.preconditions = preconditions
         self.mode = mode
         self.mask_subgoals = mask_subgoals
         self.observation_space = meta_space(goal_space, len(subgoal_names))
@@ -125,22 +130,30 @@ class MetaDQN(DQN):
         self.open_transitions(0)
 
     # ------------------------------------------------------------------ choosing
-    def allowed_subgoals(self, call: Callable[..., list[str]]) -> np.ndarray:
-        """The subgoals an env may be given now; ``call(method, *args)`` asks the env.
+    def allowed_subgoals(self, names_of: Callable[[str], list[str]]) -> np.ndarray:
+        """The mask of the subgoals an env may be given; ``names_of(kind)`` is the env's
+        list of that kind (:func:`choice_kinds`), asked live or read from a game's end.
 
-        The planner's candidates (``"planner"``), else the current task's actions
-        applicable now (``mask_subgoals``), else all of them. The env is asked, not the
-        goal encoding: with a ``problem_fn`` the task changes with the layout, and an
-        action of the universe that this layout lacks cannot be set.
+        The env is the one source, not the goal encoding: with a ``problem_fn`` the task
+        changes with the layout, static facts decide what applies, and an action of the
+        universe that this layout lacks cannot be set.
         """
-        if self.mode == "planner":
-            return self._mask_of(call(keys.CANDIDATE_SUBGOALS))
-        if self.mask_subgoals:
-            mask = self._mask_of(call(keys.TASK_SUBGOALS, True))
+        mask = np.zeros(len(self.subgoal_names), dtype=bool)
+        for kind in choice_kinds(self.mode, self.mask_subgoals):
+            mask = self._mask_of(names_of(kind))
             if mask.any():
-                return mask
-        # Unmasked, or no applicable subgoal (a dead end): any action of the task will do.
-        return self._mask_of(call(keys.TASK_SUBGOALS, False))
+                break
+        return mask
+
+    @staticmethod
+    def ask(call: Callable[..., list[str]]) -> Callable[[str], list[str]]:
+        """``names_of`` for :meth:`allowed_subgoals` from ``call(member, *args)`` on an env."""
+
+        def names_of(kind: str) -> list[str]:
+            member, args = keys.SUBGOAL_CHOICES[kind]
+            return call(member, *args)
+
+        return names_of
 
     def _mask_of(self, names: list[str]) -> np.ndarray:
         allowed = set(names)
@@ -156,8 +169,8 @@ class MetaDQN(DQN):
 
         :param observation: a meta state or a goal-augmented observation (its
             ``desired_goal`` is ignored), single or batched.
-        :param mask: subgoals allowed (True), shape ``(n_subgoals,)`` or batched; default
-            those whose preconditions hold (``"learned"`` with ``mask_subgoals``) or all.
+        :param mask: subgoals allowed (True), shape ``(n_subgoals,)`` or batched, as
+            :meth:`allowed_subgoals` reads them off the env; default all of them.
         :param deterministic: greedy if True, else ε-greedy with the current ε.
         :return: one index per observation (a 0-d array for a single one); -1 where the
             mask allows nothing.
@@ -167,10 +180,6 @@ class MetaDQN(DQN):
         if single:
             obs = {key: value[None] for key, value in obs.items()}
         n, n_subgoals = obs[keys.ACHIEVED_GOAL].shape[0], len(self.subgoal_names)
-        if mask is None and self.mode == "learned" and self.mask_subgoals:
-            goals = obs[keys.ACHIEVED_GOAL]
-            mask = np.stack([precondition_mask(self.preconditions, goal) for goal in goals])
-            mask[~mask.any(axis=1)] = True
         mask = np.ones((n, n_subgoals), dtype=bool) if mask is None else mask
         mask = np.asarray(mask, dtype=bool).reshape(n, n_subgoals)
         self.policy.set_training_mode(False)
@@ -195,7 +204,7 @@ class MetaDQN(DQN):
         :return: the observation with the chosen subgoal, and the subgoal's name (the
             wrapper's own subgoal where no candidate was allowed).
         """
-        mask = self.allowed_subgoals(lambda name, *args: env.get_wrapper_attr(name)(*args))
+        mask = self.allowed_subgoals(self.ask(lambda name, *a: env.get_wrapper_attr(name)(*a)))
         choice = int(self.predict_subgoal(observation, mask, deterministic=deterministic))
         if choice < 0:
             return observation, env.get_wrapper_attr(keys.SUBGOAL).name
@@ -206,7 +215,7 @@ class MetaDQN(DQN):
     def allowed_in(self, env: VecEnv, index: int) -> np.ndarray:
         """The subgoals env ``index`` of HDQN's VecEnv may be given now, as a boolean mask."""
         return self.allowed_subgoals(
-            lambda name, *args: env.env_method(name, *args, indices=[index])[0]
+            self.ask(lambda name, *args: env.env_method(name, *args, indices=[index])[0])
         )
 
     def begin_in(
@@ -287,18 +296,31 @@ class MetaDQN(DQN):
         :param index: the env, in HDQN's VecEnv.
         :param info: the info of the episode's last step.
         :param next_mask: the subgoals allowed at the next choice, made at ``s'`` itself
-            if the game goes on.
+            if the game goes on. Where the game ended the env has been reset since: the
+            mask at ``s'`` is then ``info["final_subgoals"]``'s if it was cut short (the
+            TD target bootstraps from ``s'``), and none if it ended (nothing follows).
+        :raises RuntimeError: at a game cut short without ``info["final_subgoals"]`` (an
+            env that :meth:`HDQN._setup_learn` did not configure).
         """
         start, terminal = self._starts[index], info.get("terminal_observation")
         if start is None or self._choices[index] < 0 or terminal is None:
             return
         end = {key: np.asarray(terminal[key]) for key in META_KEYS}
         game = info.get(keys.GAME_EPISODE)
-        if game is not None:  # the choices it would have had at s' (used if truncated)
-            next_mask = precondition_mask(self.preconditions, end[keys.ACHIEVED_GOAL])
         truncated = bool(info.get("TimeLimit.truncated", False)) or bool(
             game is not None and game.get("truncated", False)
         )
+        if game is not None and not truncated:
+            next_mask = np.zeros_like(next_mask)
+        elif game is not None:
+            final = info.get(keys.FINAL_SUBGOALS)
+            if final is None:
+                raise RuntimeError(
+                    f"a game was cut short without info[{keys.FINAL_SUBGOALS!r}]: the env "
+                    "must be configured with final_subgoals=choice_kinds(...) (HDQN's "
+                    "learn does this), or the next state's subgoals are unknown"
+                )
+            next_mask = self.allowed_subgoals(final.__getitem__)
         self.replay_buffer.add(
             {key: value[None] for key, value in start.items()},
             {**{key: value[None] for key, value in end.items()}, MASK_KEY: next_mask[None]},

@@ -12,7 +12,6 @@ from __future__ import annotations
 import warnings
 from typing import Any
 
-import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, unwrap_vec_normalize
 
 from sb3_prl.common import contract as keys
@@ -53,8 +52,8 @@ def check_subgoal_env(env: VecEnv) -> None:
         )
 
 
-def read_subgoals(task: Any, subgoals: list[str] | None) -> tuple[list[str], np.ndarray]:
-    """The subgoal names (the task's spelling) and their preconditions as goal-slot masks.
+def read_subgoals(task: Any, subgoals: list[str] | None) -> list[str]:
+    """The subgoal names, in the task's spelling.
 
     :param task: the env's :class:`~sb3_prl.planning.GroundedTask`.
     :param subgoals: ground action names in any case and spacing; None: all actions.
@@ -75,9 +74,4 @@ def read_subgoals(task: Any, subgoals: list[str] | None) -> tuple[list[str], np.
             raise ValueError(f"subgoals repeat a name: {names}")
     if not names:
         raise ValueError("the domain has no ground actions to use as subgoals")
-    preconditions = np.zeros((len(names), len(task.facts)), dtype=np.float32)
-    for row, name in enumerate(names):
-        for fact in task.action_by_name[name].preconditions:
-            if fact in task.fact_index:
-                preconditions[row, task.fact_index[fact]] = 1.0
-    return names, preconditions
+    return names
