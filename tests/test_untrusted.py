@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 import yaml
 from numpy.testing._private.utils import runstring
-from tampering import MARKER, Raw, edit_data, tamper
+from tampering import MARKER, Raw, RunsCode, edit_data, tamper
 
 from sb3_prl.common.errors import ConfigError
 from sb3_prl.planning import PDDLError
@@ -262,6 +262,44 @@ def test_a_pickled_function_is_refused_even_from_an_allowed_library(
     assert named in err
 
 
+@pytest.mark.parametrize("entry", ["observation_space", "lr_schedule", "_last_obs"])
+@pytest.mark.parametrize("payload", ["code", "garbage"])
+def test_a_pickled_entry_the_loader_does_not_read_is_rebuilt_and_never_run(
+    folder: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, entry: str, payload: str
+) -> None:
+    # Only policy_class and replay_buffer_class are read (for the class they name); every
+    # other pickled entry is rebuilt from the config, so a payload there is never looked
+    # at, let alone unpickled, and the weights are read with weights_only=True.
+    import pickle
+
+    import cloudpickle
+    import torch
+
+    marker = tmp_path / MARKER
+    planted = RunsCode(marker) if payload == "code" else Raw(b"\x80\x05not a pickle")
+    tamper(folder / "model.zip", folder / "evil.zip", entry, planted)
+    (folder / "evil.zip").replace(folder / "model.zip")
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("something was unpickled")
+
+    weights_only: list[object] = []
+    torch_load = torch.load
+
+    def load(*args: object, **kwargs: object) -> object:
+        weights_only.append(kwargs.get("weights_only"))
+        return torch_load(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(cloudpickle, "loads", refuse)
+    monkeypatch.setattr(pickle, "loads", refuse)
+    monkeypatch.setattr(pickle, "load", refuse)
+    monkeypatch.setattr(torch, "load", load)
+    model, env = load_published(folder)
+    assert model.observation_space == env.observation_space
+    assert weights_only and set(weights_only) == {True}
+    assert not marker.exists()
+
+
 @pytest.mark.parametrize("script", ["rl_zoo3.benchmark", "numpy.random._examples.cffi.extending"])
 def test_a_pickled_name_does_not_import_a_script_module(
     folder: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], script: str
@@ -316,14 +354,14 @@ def test_a_her_model_loads_safely_and_its_info_dicts_count_against_memory(
 ) -> None:
     from stable_baselines3 import HerReplayBuffer
 
-    import sb3_prl.run.models as models
+    import sb3_prl.run.safe_load as gate
 
     model, _ = load_published(her_folder)  # SB3's own buffer class needs no --trust
     assert isinstance(model.replay_buffer, HerReplayBuffer)
     # Taxi's slot: two 79-float observations + 30-float goals each way (632 bytes), the
     # action (8) and reward/done/timeout (12): 652 bytes of arrays; HER adds an info dict.
     slots = 10**6
-    monkeypatch.setattr(models, "_physical_memory", lambda: int(652 * slots * 1.05))
+    monkeypatch.setattr(gate, "physical_memory", lambda: int(652 * slots * 1.05))
     edit_data(her_folder / "model.zip", buffer_size=slots)
     try:
         err = _refused_both_ways(her_folder, r"its buffer_size 1,000,000 would take", capsys)

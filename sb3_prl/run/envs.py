@@ -4,7 +4,10 @@
 base env logs its games to a Monitor (inside the PRL wrapper, so that its episodes are
 games), rl-zoo's ``env_wrapper`` spec is applied as rl-zoo does, and a PRL env gets
 :class:`~sb3_prl.core.games.GameStatistics` outside. A config from elsewhere imports only
-what its :class:`~sb3_prl.run.safe_load.ImportPolicy` allows and names no file of yours.
+what its :class:`~sb3_prl.run.safe_load.ImportPolicy` allows and names no file of yours:
+its kwargs, its PDDL and a published folder's env pass the gate
+(:func:`~sb3_prl.run.safe_load.confined_kwargs`,
+:func:`~sb3_prl.run.safe_load.folder_pddl`, :func:`~sb3_prl.run.safe_load.published_env`).
 """
 
 from __future__ import annotations
@@ -32,7 +35,9 @@ from sb3_prl.run.safe_load import (
     TRUSTED,
     ImportPolicy,
     UntrustedModelError,
-    confine_env_kwargs,
+    confined_kwargs,
+    folder_pddl,
+    published_env,
 )
 
 
@@ -131,7 +136,7 @@ def make_env(
     ``imports`` decides which modules the config may import (a model from elsewhere).
     """
     import_gym_packages(list(config.gym_packages), imports)
-    own = _confined(config.env_kwargs, imports, "env_kwargs")
+    own = confined_kwargs(config.env_kwargs, imports, "env_kwargs")
     kwargs = {**own, **extra}
     imports.check_strings(kwargs, "env_kwargs")
     imports.check_strings(config.env_id, "env id")
@@ -149,89 +154,12 @@ def make_env(
         if pddl is None:
             env = _make(config.env_id, kwargs)
         else:
-            env = _make_published(config.env_id, kwargs, pddl)
+            env = published_env(config.env_id, kwargs, pddl, _make)
         if monitor_file is not None and not takes_monitor:
             env = _attach_monitor(env, monitor_file)
     if find_prl_wrapper(env) is not None and _find_wrapper(env, GameStatistics) is None:
         env = GameStatistics(env)
     return env
-
-
-def _make_published(env_id: str, kwargs: dict[str, Any], pddl: tuple[str, str]) -> gym.Env:
-    """The env of a published folder, on the folder's own domain.pddl and problem.pddl.
-
-    They go to the factory as ``domain=`` and ``problem=`` (sb3_prl's factories take
-    them). A factory that sets its own (it takes no such keyword, or passes its own to
-    the PlannerGuidedWrapper) is made without them: its files must then say what the
-    folder's say, the PDDL the model was trained with.
-    """
-    try:
-        return _make(env_id, {**kwargs, "domain": pddl[0], "problem": pddl[1]})
-    except ConfigError as error:
-        clash = _PDDL_CLASH.search(str(error.__cause__)) if error.__cause__ else None
-        if clash is None:
-            raise
-    env = _make(env_id, kwargs)
-    prl = find_prl_wrapper(env)
-    if prl is None:
-        return env
-    task = prl.source.task
-    theirs = (Path(task.domain_file), Path(task.problem_file))
-    differ = [
-        Path(ours).name
-        for ours, own in zip(pddl, theirs, strict=True)
-        if Path(ours).read_text(encoding="utf-8") != own.read_text(encoding="utf-8")
-    ]
-    if differ:
-        env.close()
-        raise ConfigError(
-            f"{Path(pddl[0]).parent}: {env_id}'s factory sets its own domain and problem "
-            f"({clash[0]}), not the folder's ({' and '.join(differ)}: the PDDL the model "
-            "was trained with): let the factory take domain= and problem= and hand them "
-            "to the PlannerGuidedWrapper, as sb3_prl's factories do"
-        )
-    return env
-
-
-# A factory that takes no domain= (or problem=), or sets it itself: TypeError's words.
-_PDDL_CLASH = re.compile(
-    r"(unexpected keyword argument|multiple values for (keyword )?argument) '(domain|problem)'"
-)
-
-
-def _confined(kwargs: dict[str, Any], imports: ImportPolicy, what: str) -> dict[str, Any]:
-    """``kwargs`` of a config from elsewhere with the files they name dropped (said in a
-    warning); a trusted config's as they are."""
-    if imports.trust:
-        return kwargs
-    kept, dropped = confine_env_kwargs(kwargs, imports.source or "config")
-    if dropped:
-        warnings.warn(
-            f"{imports.source}: {what} {dropped} name files and are ignored in a model "
-            "from elsewhere (pass them yourself, or --trust)",
-            stacklevel=3,
-        )
-    return kept
-
-
-def folder_pddl(folder: Path) -> tuple[str, str]:
-    """A published folder's own domain.pddl and problem.pddl: plain files inside it.
-
-    A symlink, or a file that resolves outside the folder, is refused without being
-    read: a folder from elsewhere must not make sb3-prl open (and echo) your files.
-    """
-    inside = folder.resolve()
-    found = []
-    for name in ("domain.pddl", "problem.pddl"):
-        path = folder / name
-        if path.is_symlink() or not path.resolve().is_relative_to(inside):
-            raise UntrustedModelError(
-                f"{folder}: {name} is a link or lies outside the folder: refused, unread"
-            )
-        if not path.is_file():
-            raise FileNotFoundError(f"{folder}: no {name} (a published folder holds its PDDL)")
-        found.append(str(path))
-    return found[0], found[1]
 
 
 class EnvBuildError(ConfigError):
@@ -346,7 +274,7 @@ def apply_env_wrappers(
                 f"{policy.source}: env_wrapper {name!r} is a {type(wrapper).__name__}, not a "
                 "gymnasium Wrapper class: refused from a model you did not make"
             )
-        kwargs = _confined(kwargs, policy, f"env_wrapper {name} kwargs")
+        kwargs = confined_kwargs(kwargs, policy, f"env_wrapper {name} kwargs")
         policy.check_strings(kwargs, f"env_wrapper {name}")
         if (
             pddl is not None

@@ -46,7 +46,7 @@ from sb3_prl.run.config import (
     load_config,
     zoo_steps,
 )
-from sb3_prl.run.envs import factory_keywords, folder_pddl, import_gym_packages, make_env
+from sb3_prl.run.envs import factory_keywords, import_gym_packages, make_env
 from sb3_prl.run.game_eval import EVALUATIONS_CSV, GameEvalCallback, read_evaluations
 from sb3_prl.run.game_metrics import GameMetricsCallback
 from sb3_prl.run.lock import run_lock
@@ -66,7 +66,7 @@ from sb3_prl.run.run_folder import (
     save_model,
     stop_with_checkpoint,
 )
-from sb3_prl.run.safe_load import TRUSTED
+from sb3_prl.run.safe_load import TRUSTED, folder_pddl
 from sb3_prl.run.zoo_files import zoo_entry
 
 __all__ = [
