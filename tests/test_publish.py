@@ -173,6 +173,17 @@ def test_publish_a_bare_zip_with_its_env_evaluates_it_and_says_so(
     assert results["n_games"] == 2 and results["evaluation"].startswith("played when publishing")
 
 
+def test_publish_hides_its_progress_bar_with_no_progress(
+    run_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["publish", str(run_dir), "--repo-id", "a/b", "--no-video"]
+    assert main([*args, "--out", str(tmp_path / "shown")]) == 0
+    assert "publish: 100%" in capsys.readouterr().err  # tqdm's bar, on stderr
+    assert main([*args, "--out", str(tmp_path / "hidden"), "--no-progress"]) == 0
+    shown = capsys.readouterr()
+    assert "publish:" not in shown.err and "built the model repository" in shown.out
+
+
 # --------------------------------------------- publish: a user's env that cannot render
 def keydoor_that_cannot_render() -> gym.Env:
     """A user's first factory: the key-door env under PRL, and no keywords at all."""

@@ -10,6 +10,7 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 pytest.importorskip("rl_zoo3")
@@ -175,6 +176,38 @@ def test_prl_options_reach_a_loaded_models_env_and_a_new_one(tmp_path: Path) -> 
     another = make_vec_env("sb3_prl/KeyDoor-PRL-v0")
     loaded.set_env(another)
     assert limit(another) == 7
+
+
+def test_prl_options_reach_envs_in_other_processes_and_name_an_env_without_prl() -> None:
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from sb3_prl.common.errors import ConfigError
+    from sb3_prl.envs.keydoor import PICKUP, make_keydoor_prl_env
+    from sb3_prl.learn.dqn import configure_prl
+
+    # A factory, not the id: a worker process has not imported sb3_prl, which registers it.
+    venv = make_vec_env(make_keydoor_prl_env, n_envs=2, vec_env_cls=SubprocVecEnv)
+    try:
+        configure_prl(venv, {"max_subgoal_steps": 7})
+        venv.seed(0)
+        venv.reset()
+        for step in range(1, 8):  # a pickup with no key changes nothing: only the limit ends it
+            _, _, dones, infos = venv.step(np.array([PICKUP, PICKUP]))
+            assert list(dones) == [step == 7] * 2
+        assert all(info["subgoal_timeout"] for info in infos)
+    finally:
+        venv.close()
+    plain = make_vec_env("CartPole-v1", n_envs=1, vec_env_cls=SubprocVecEnv)
+    try:
+        with pytest.raises(
+            ConfigError,
+            match=r"PlannerGuidedWrapper in every env of the "
+            r"SubprocVecEnv; env\(s\) \[0\] have none",
+        ):
+            configure_prl(plain, {"max_subgoal_steps": 7})
+    finally:
+        plain.close()
 
 
 @pytest.mark.slow  # about 15-35 s: CI runs it with -m slow

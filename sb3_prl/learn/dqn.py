@@ -50,6 +50,15 @@ def configure_prl(env: Any, options: Mapping[str, Any]) -> None:
     while hasattr(env, "venv"):  # VecEnv wrappers (VecTransposeImage, ...)
         env = env.venv
     if not hasattr(env, "envs") and hasattr(env, "env_method"):  # SubprocVecEnv
+        # Its envs live in other processes: ask them (a missing wrapper would otherwise
+        # end a worker with an AttributeError and the main process with an EOFError).
+        wrapped = env.env_is_wrapped(PlannerGuidedWrapper)
+        if not all(wrapped):
+            raise ConfigError(
+                f"prl_options need a PlannerGuidedWrapper in every env of the "
+                f"{type(env).__name__}; env(s) {[i for i, w in enumerate(wrapped) if not w]} "
+                "have none"
+            )
         env.env_method("configure", **options)
         return
     for sub in getattr(env, "envs", [env]):

@@ -15,7 +15,12 @@ from typing import Any
 
 from sb3_prl.common.errors import CheckpointWriteError, ConfigError, TrainingStopped
 from sb3_prl.planning import GroundedTask, PlanningError, make_planner
-from sb3_prl.run.defaults import DEFAULT_EVAL_FREQ_GAMES, DEFAULT_EVAL_GAMES
+from sb3_prl.run.defaults import (
+    DEFAULT_CHECKPOINT_MINUTES,
+    DEFAULT_EVAL_FREQ_GAMES,
+    DEFAULT_EVAL_GAMES,
+    DEFAULT_KEEP_CHECKPOINTS,
+)
 
 
 def _json_arg(text: str) -> dict:
@@ -130,15 +135,17 @@ def _build_parser() -> argparse.ArgumentParser:
     train.add_argument(
         "--checkpoint-minutes",
         type=float,
-        default=10.0,
+        default=DEFAULT_CHECKPOINT_MINUTES,
         help="minutes of wall time between checkpoints, and never more than 5%% of the "
-        "run's time (default 10); Ctrl-C or SIGTERM writes one, then stops",
+        f"run's time (default {DEFAULT_CHECKPOINT_MINUTES:g}); Ctrl-C or SIGTERM writes one, "
+        "then stops",
     )
     train.add_argument(
         "--keep-checkpoints",
         type=int,
-        default=2,
-        help="newest checkpoints kept on disk (default 2; each holds the replay buffer)",
+        default=DEFAULT_KEEP_CHECKPOINTS,
+        help=f"newest checkpoints kept on disk (default {DEFAULT_KEEP_CHECKPOINTS}; each "
+        "holds the replay buffer)",
     )
     train.add_argument("--tensorboard-log", default=None)
     train.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -185,6 +192,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     publish.add_argument("--no-video", action="store_true")
     publish.add_argument("--video-games", type=int, default=1)
+    publish.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     publish.add_argument("--push", action="store_true", help="upload with huggingface_hub")
     publish.add_argument("--token", default=None, help="default: HF_TOKEN / the cached login")
     _model_source_args(publish)
@@ -376,6 +384,7 @@ def _publish(args: argparse.Namespace) -> int:
         video_games=args.video_games,
         source=_source(args, args.run_dir),
         trust=args.trust,
+        progress=not args.no_progress,
     )
     print(f"built the model repository {args.repo_id} in {folder}")
     if args.push:

@@ -15,7 +15,12 @@ from typing import Any
 from gymnasium import spaces
 
 from sb3_prl.common.errors import ConfigError
-from sb3_prl.run.defaults import DEFAULT_EVAL_FREQ_GAMES, DEFAULT_EVAL_GAMES
+from sb3_prl.run.defaults import (
+    DEFAULT_CHECKPOINT_MINUTES,
+    DEFAULT_EVAL_FREQ_GAMES,
+    DEFAULT_EVAL_GAMES,
+    DEFAULT_KEEP_CHECKPOINTS,
+)
 from sb3_prl.run.hyperparams import zoo_hyperparams
 from sb3_prl.run.zoo_files import VEC_ONLY_KEYS, read_yaml, split_entry, zoo_entry
 
@@ -60,8 +65,8 @@ class TrainConfig:
     name: str | None = None
     runs_dir: str = "runs"
     checkpoint_freq: int | None = None
-    checkpoint_minutes: float = 10.0
-    keep_checkpoints: int = 2
+    checkpoint_minutes: float = DEFAULT_CHECKPOINT_MINUTES
+    keep_checkpoints: int = DEFAULT_KEEP_CHECKPOINTS
     eval_freq: int = 0
     eval_freq_games: int = DEFAULT_EVAL_FREQ_GAMES
     subgoal_group: str = "schema"

@@ -10,3 +10,7 @@ DEFAULT_EVAL_GAMES = 50
 """Greedy games of a final evaluation: train, evaluate and publish alike."""
 DEFAULT_EVAL_FREQ_GAMES = 10
 """Greedy games of each evaluation during training (``--eval-freq``)."""
+DEFAULT_CHECKPOINT_MINUTES = 10.0
+"""Minutes of wall time between a run's checkpoints (each holds the replay buffer)."""
+DEFAULT_KEEP_CHECKPOINTS = 2
+"""The newest checkpoints a run keeps on disk."""

@@ -272,7 +272,7 @@ def apply_env_wrappers(
         ):
             raise UntrustedModelError(
                 f"{policy.source}: env_wrapper {name!r} is a {type(wrapper).__name__}, not a "
-                "gymnasium Wrapper class: refused from a model you did not make"
+                "gymnasium Wrapper class: refused from a model not loaded with --trust"
             )
         kwargs = confined_kwargs(kwargs, policy, f"env_wrapper {name} kwargs")
         policy.check_strings(kwargs, f"env_wrapper {name}")

@@ -84,6 +84,7 @@ def build_model_repo(
     *,
     source: ModelSource | None = None,
     trust: bool = False,
+    progress: bool = True,
 ) -> Path:
     """Build the model repository folder for ``run_dir``; returns its path.
 
@@ -92,6 +93,7 @@ def build_model_repo(
         a number: that many games played here (seeds 0...).
     :param source: the model, if ``run_dir`` is not enough to say (a bare zip and its env).
     :param trust: load the zip the SB3 way, unpickling its entries.
+    :param progress: show a progress bar of the folder's parts.
 
     The folder is assembled in a temporary sibling and moved into place at the end, so
     a failure never leaves half a repository behind.
@@ -102,7 +104,10 @@ def build_model_repo(
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".publish-", dir=target.parent))
     try:
-        with ExitStack() as envs, tqdm(total=5, desc="publish", unit="part") as progress:
+        with (
+            ExitStack() as envs,
+            tqdm(total=5, desc="publish", unit="part", disable=not progress) as parts,
+        ):
             env = envs.enter_context(source.make_env())  # every env made here is closed
             prl = find_prl_wrapper(env)
             if prl is None:
@@ -116,7 +121,7 @@ def build_model_repo(
             shutil.copy2(task.problem_file, staging / "problem.pddl")
             (staging / "config.yml").write_text(yaml.safe_dump(asdict(config), sort_keys=False))
             (staging / "env_kwargs.yml").write_text(yaml.safe_dump(config.env_kwargs))
-            progress.update(1)
+            parts.update(1)
 
             results_of_run = source.results or {}
             own = _own_evaluation(results_of_run, source.folder or source.model_zip.parent)
@@ -149,7 +154,7 @@ def build_model_repo(
                 **evaluation.to_dict(),
             }
             (staging / "results.json").write_text(json.dumps(results, indent=2))
-            progress.update(1)
+            parts.update(1)
 
             video_env = _video_env(source, envs) if video else None
             if video_env is not None:
@@ -157,10 +162,10 @@ def build_model_repo(
                 recorder = VideoRecorder(staging / "replay.mp4", fps=fps)  # frames not kept
                 evaluate_games(model, video_env, video_games, seed=0, frames=recorder)
                 recorder.close()
-            progress.update(1)
+            parts.update(1)
 
             _model_card(config, repo_id, evaluation, how).save(staging / "README.md")
-            progress.update(1)
+            parts.update(1)
 
             # mkdtemp makes the staging folder 0700: a repository is for others to read.
             staging.chmod(0o755)
@@ -169,7 +174,7 @@ def build_model_repo(
             if target.exists():
                 shutil.rmtree(target)
             staging.rename(target)
-            progress.update(1)
+            parts.update(1)
     finally:
         if staging.exists():
             shutil.rmtree(staging)

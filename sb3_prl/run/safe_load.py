@@ -72,7 +72,7 @@ class ModelLoadError(ConfigError):
     """A model zip that cannot be read: truncated, corrupt or not an SB3 model."""
 
 
-TRUST_HINT = "pass --trust (or trust=True) only if you trust whoever made it"
+TRUST_HINT = "pass --trust (or trust=True) if it is your own run, or you trust whoever made it"
 
 
 # ------------------------------------------------ what a config from elsewhere imports
@@ -102,7 +102,7 @@ class ImportPolicy:
             raise UntrustedModelError(
                 f"{where}{what} imports module {module!r}: refused, because importing a "
                 f"module runs its code and only sb3_prl{named} and modules you name with "
-                f"--gym-packages are imported from a model you did not make; {TRUST_HINT}"
+                f"--gym-packages are imported from a model not loaded with --trust; {TRUST_HINT}"
             )
 
     def import_object(self, dotted: str, what: str) -> Any:
@@ -157,7 +157,7 @@ class ImportPolicy:
         if not isinstance(home, str):
             raise UntrustedModelError(
                 f"{self.source}: {what} names a {type(found).__name__} with no home module: "
-                f"refused from a model you did not make; {TRUST_HINT}"
+                f"refused from a model not loaded with --trust; {TRUST_HINT}"
             )
         self.check(home, f"{what} (defined in {home})")
 
@@ -233,7 +233,7 @@ def confine_env_kwargs(kwargs: Mapping[str, Any], source: str) -> tuple[dict[str
         if key == "planner_kwargs" and isinstance(value, Mapping) and "command" in value:
             raise UntrustedModelError(
                 f"{source}: env_kwargs.planner_kwargs.command={value['command']!r} would run "
-                f"that program: refused from a model you did not make; {TRUST_HINT}"
+                f"that program: refused from a model not loaded with --trust; {TRUST_HINT}"
             )
         if isinstance(value, Mapping):
             value, inner = confine_env_kwargs(value, source)
