@@ -6,7 +6,10 @@ variant, greedily and with ε = 0.05, with the package's game loop
 (:func:`sb3_prl.core.evaluation.evaluate_games`). A test variant not among the training
 ones is a zero-shot record.
 
-Methods: ``prl-dqn`` (stock SB3 DQN under PlannerGuidedWrapper), ``dqn`` (flat DQN on the
+Methods: ``prl-dqn`` (stock SB3 DQN under PlannerGuidedWrapper), ``prl-recipe``
+(PRLDQN with the levers of the Montezuma recipe, zoo_configs/prl_dqn.yml: ε per subgoal
+with a 0.01 floor, terminal subgoal timeouts, 3-step returns, Double DQN, Polyak
+targets; the rest as prl-dqn), ``dqn`` (flat DQN on the
 game's reward), ``ppo`` and ``recurrent-ppo`` (sb3-contrib's RecurrentPPO, an LSTM
 policy: the SB3-native memory baseline), the last three on the flat game. The
 observation's memory (``--memory``): ``none`` (EgocentricFeatures alone), ``map`` (plus
@@ -24,7 +27,7 @@ the last 100 training games), its evaluation curve (``--eval-every``: greedy and
 exact command; ``--plot`` redraws benchmarks/results/minigrid_large_{family}.png from
 every record.
 
-A DQN run (prl-dqn, dqn) keeps checkpoints in its run folder (``--run-dir``, by default
+A DQN run (prl-dqn, prl-recipe, dqn) keeps checkpoints in its run folder (``--run-dir``, by default
 runs/minigrid_large/<its settings>/): the model and its replay buffer every
 ``--checkpoint-min`` minutes of wall time and on Ctrl-C or SIGTERM
 (:class:`sb3_prl.run.run_folder.RunCheckpoints`), and both curves as they grow. The same
@@ -59,6 +62,7 @@ from sb3_prl.envs.minigrid_base import make_base_env
 from sb3_prl.envs.minigrid_doorkey import make_doorkey_prl_env
 from sb3_prl.envs.minigrid_keycorridor import make_keycorridor_prl_env
 from sb3_prl.envs.minigrid_memory import memory_name
+from sb3_prl.learn import PRLDQN, DictNStepReplayBuffer
 from sb3_prl.run.run_folder import RunCheckpoints, checkpoints, stop_with_checkpoint
 from sb3_prl.studies.generalize_setup import DOORKEY_DQN, GAMMAS
 
@@ -71,6 +75,21 @@ RUNS = Path("runs") / "minigrid_large"
 # The zero-shot study's DQN settings (docs/results.md) at PRL's gamma, for every DQN
 # method here.
 DQN_PARAMS: dict[str, Any] = {**DOORKEY_DQN, "gamma": GAMMAS["prl-dqn"]}
+# The Montezuma recipe's levers (zoo_configs/prl_dqn.yml) on top of DQN_PARAMS: the
+# learning rate, buffer, batch and network stay MiniGrid's.
+RECIPE_PARAMS: dict[str, Any] = {
+    **DQN_PARAMS,
+    "target_update_interval": 4,
+    "tau": 0.005,
+    "exploration_final_eps": 0.01,
+    "replay_buffer_class": DictNStepReplayBuffer,
+    "replay_buffer_kwargs": {"n_steps": 3, "gamma": DQN_PARAMS["gamma"]},
+    "subgoal_exploration": {"anneal_attempts": 500, "final_eps": 0.01},
+    "double_q": True,
+}
+RECIPE_ENV: dict[str, Any] = {"timeout_terminates": True}
+DQN_METHODS = ("prl-dqn", "prl-recipe", "dqn")
+PRL_METHODS = ("prl-dqn", "prl-recipe")
 # rl-zoo3's MiniGrid PPO settings (8 envs, 128-step rollouts), for PPO and RecurrentPPO.
 PPO_PARAMS: dict[str, Any] = {
     "n_steps": 128,
@@ -92,7 +111,8 @@ class Args:
         "S4R3"  # training variants, comma-separated (KeyCorridor S3R1..S6R3, DoorKey 5..16)
     )
     test: str = "S4R3"  # test variants, comma-separated
-    method: Literal["prl-dqn", "dqn", "ppo", "recurrent-ppo"] = "prl-dqn"  # what learns
+    method: Literal["prl-dqn", "prl-recipe", "dqn", "ppo", "recurrent-ppo"] = "prl-dqn"
+    """what learns"""
     memory: Literal["none", "map", "stack", "visits"] = "none"  # the observation's memory
     map_size: int = 13  # side of the seen map's egocentric crop (memory map)
     stack: int = 4  # feature vectors stacked (memory stack)
@@ -126,9 +146,10 @@ def env_id(family: str, variant: str) -> str:
 
 
 def make_env(args: Args, variant: str, seeds: range | None) -> gym.Env:
-    """The method's env of one variant: PRL for prl-dqn, the flat game otherwise."""
-    memory = {"memory": args.memory, "map_size": args.map_size, "stack": args.stack}
-    if args.method != "prl-dqn":
+    """The method's env of one variant: PRL for the PRL methods, the flat game otherwise."""
+    memory: dict[str, Any] = {"memory": args.memory, "map_size": args.map_size}
+    memory |= {"stack": args.stack} | (RECIPE_ENV if args.method == "prl-recipe" else {})
+    if args.method not in PRL_METHODS:
         return make_base_env(env_id(args.family, variant), seeds=seeds, **memory)
     make: Callable[..., gym.Env] = (
         make_keycorridor_prl_env if args.family == "keycorridor" else make_doorkey_prl_env
@@ -254,23 +275,25 @@ def train(args: Args, variants: list[str]) -> tuple[Any, Curve]:
     folder = args.folder()
     curve = Curve(args, max(args.steps // 30, 1), folder / "curves.json")
     model: Any
-    found = checkpoints(folder) if args.resume and args.method.endswith("dqn") else []
+    found = checkpoints(folder) if args.resume and args.method in DQN_METHODS else []
+    algo = PRLDQN if args.method == "prl-recipe" else DQN
     if found:
         step, model_zip, buffer = found[0]
-        model = DQN.load(model_zip, env=venv, device="cpu")
+        model = algo.load(model_zip, env=venv, device="cpu")
         model.load_replay_buffer(buffer)
         curve.resume(step)
         print(f"  resumed from the checkpoint of step {step} in {folder}", flush=True)
-    elif args.method.endswith("dqn"):
-        policy = "MultiInputPolicy" if args.method == "prl-dqn" else "MlpPolicy"
-        model = DQN(policy, venv, seed=args.seed, **DQN_PARAMS)
+    elif args.method in DQN_METHODS:
+        policy = "MultiInputPolicy" if args.method in PRL_METHODS else "MlpPolicy"
+        params = RECIPE_PARAMS if args.method == "prl-recipe" else DQN_PARAMS
+        model = algo(policy, venv, seed=args.seed, **params)
     elif args.method == "ppo":
         model = PPO("MlpPolicy", venv, seed=args.seed, **PPO_PARAMS)
     else:
         from sb3_contrib import RecurrentPPO
 
         model = RecurrentPPO("MlpLstmPolicy", venv, seed=args.seed, **PPO_PARAMS)
-    if not args.method.endswith("dqn"):
+    if args.method not in DQN_METHODS:
         model.learn(args.steps, callback=curve)
         return model, curve
     again = "the same command (python benchmarks/minigrid/minigrid_large.py ...)"
