@@ -284,7 +284,33 @@ def test_meta_transitions_hold_the_state_at_the_choice_and_at_the_episode_end() 
             new_game = starts_of_next[row]["observation"]
             if not np.array_equal(new_game, end["observation"]):
                 assert not np.array_equal(buffer.next_observations["observation"][row, 0], new_game)
-    assert games_ended >= 5 and cut_short >= 1 and sum(e[4] for e in expected) >= 1
+    assert games_ended >= 5 and cut_short >= 1
+
+
+def test_a_meta_transition_after_a_game_stores_the_mask_of_how_it_ended() -> None:
+    """Where the game ended, nothing follows: an empty mask (the target does not
+    bootstrap). Where it was cut short, the env's lists at its last state; an env that
+    does not report them is named, not guessed at."""
+    env = gym.make(ENV_ID)
+    model = HDQN("HDQNPolicy", env, seed=0, **keydoor_hyperparams())
+    meta = model.meta_controller
+    obs, _ = env.reset(seed=0)
+    start = {key: obs[key] for key in ("observation", "achieved_goal")}
+    names = meta.subgoal_names
+    live = np.ones(len(names), dtype=bool)  # what the env, reset since, would say now
+    last = {"terminal_observation": obs}
+    meta.open_transitions(1)
+    for game in ({"truncated": False}, {"truncated": True}):
+        meta.begin(0, start, live)
+        final = {"applicable": names[:2], "all": names}
+        meta.end(0, {**last, "game_episode": game, "final_subgoals": final}, live)
+    masks = meta.replay_buffer.next_observations["subgoal_mask"][:2, 0]
+    np.testing.assert_array_equal(masks[0], np.zeros(len(names)))
+    np.testing.assert_array_equal(masks[1], np.arange(len(names)) < 2)
+    assert list(meta.replay_buffer.dones[:2, 0]) == [1.0, 0.0]
+    meta.begin(0, start, live)
+    with pytest.raises(RuntimeError, match="final_subgoals"):
+        meta.end(0, {**last, "game_episode": {"truncated": True}}, live)
 
 
 def test_the_meta_settings_are_kept_once_in_the_meta_controller(tmp_path: Path) -> None:
