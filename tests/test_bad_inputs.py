@@ -31,15 +31,12 @@ from sb3_prl.planning import (
 )
 from sb3_prl.planning.domains import domain_files, resolve_pddl
 from sb3_prl.run.cli import main
+from sb3_prl.run.config import TrainConfig, load_config
+from sb3_prl.run.envs import make_env
+from sb3_prl.run.models import build_model
+from sb3_prl.run.run_folder import checkpoints
 from sb3_prl.run.sources import open_model_source
-from sb3_prl.run.training import (
-    TrainConfig,
-    _load_checkpoint,
-    build_model,
-    checkpoints,
-    load_config,
-    make_env,
-)
+from sb3_prl.run.training import _load_checkpoint
 
 DOMAIN, PROBLEM = domain_files("keydoor")
 

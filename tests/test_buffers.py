@@ -19,7 +19,7 @@ from sb3_prl.envs.keydoor import LEFT, PICKUP, RIGHT, make_keydoor_prl_env
 from sb3_prl.learn import buffers
 from sb3_prl.learn.buffers import DictNStepReplayBuffer
 from sb3_prl.planning.subgoals import default_subgoal
-from sb3_prl.run.training import KEYDOOR_DQN
+from sb3_prl.run.config import KEYDOOR_DQN
 
 BOX = spaces.Box(-10.0, 10.0, shape=(3,), dtype=np.float32)
 DICT = spaces.Dict({"observation": BOX, "desired_goal": BOX})

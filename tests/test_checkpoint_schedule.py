@@ -21,9 +21,9 @@ from stable_baselines3.common.monitor import load_results
 
 from sb3_prl.common.errors import CheckpointWriteError
 from sb3_prl.run.cli import main
-from sb3_prl.run.config import load_config
+from sb3_prl.run.config import TrainConfig, load_config
 from sb3_prl.run.run_folder import RunCheckpoints, checkpoints, logging_monitors
-from sb3_prl.run.training import TrainConfig, train
+from sb3_prl.run.training import train
 
 SMALL = {"learning_starts": 50, "buffer_size": 2_000}
 

@@ -96,7 +96,8 @@ def sb3_prl(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from sb3_prl.run.training import TrainConfig, train
+    from sb3_prl.run.config import TrainConfig
+    from sb3_prl.run.training import train
 
     runs = tmp_path_factory.mktemp("runs")
     config = TrainConfig(
@@ -304,13 +305,13 @@ def test_train_on_a_users_plain_registered_env_with_gym_packages(tmp_path: Path)
     rows = (run / "train-from-0.monitor.csv").read_text().splitlines()[2:]
     assert rows and all(int(float(row.split(",")[1])) > 1 for row in rows)
     # A 'module:Env-v0' id makes a run folder name without ':'.
-    from sb3_prl.run.training import TrainConfig
+    from sb3_prl.run.config import TrainConfig
 
     assert TrainConfig(env_id="mygrid:MyGrid-PRL-v0").run_name() == "dqn-mygrid-MyGrid-PRL-v0-seed0"
 
 
 def test_zoo_configs_are_the_one_source_of_hyperparameters(tmp_path: Path) -> None:
-    from sb3_prl.run.training import KEYDOOR_DQN
+    from sb3_prl.run.config import KEYDOOR_DQN
 
     entry = yaml.safe_load((CONFIGS / "dqn.yml").read_text())["sb3_prl/KeyDoor-PRL-v0"]
     expected = {k: v for k, v in entry.items() if k not in ("policy", "n_timesteps")}

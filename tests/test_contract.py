@@ -27,7 +27,7 @@ from sb3_prl.common.contract import (
 )
 from sb3_prl.envs.keydoor import OPEN, make_keydoor_prl_env
 from sb3_prl.learn.hdqn import HDQN
-from sb3_prl.run.training import KEYDOOR_DQN
+from sb3_prl.run.config import KEYDOOR_DQN
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_ID = "sb3_prl/KeyDoor-PRL-v0"

@@ -14,9 +14,10 @@ from stable_baselines3.common.logger import configure
 from sb3_prl.common.errors import ConfigError
 from sb3_prl.run import cli, config
 from sb3_prl.run.cli import main
+from sb3_prl.run.config import TrainConfig
 from sb3_prl.run.envs import make_env
 from sb3_prl.run.game_eval import GameEvalCallback, read_evaluations
-from sb3_prl.run.training import TrainConfig, train
+from sb3_prl.run.training import train
 
 # Learning from step 50 on, so that the evaluations run between real gradient steps.
 QUICK = ["--steps", "300", "--eval-games", "2", "--checkpoint-freq", "0", "--no-progress"]

@@ -26,7 +26,7 @@ from sb3_prl.learn.exploration import SubgoalExploration
 from sb3_prl.learn.hdqn import HDQN, HDQNPolicy
 from sb3_prl.learn.hdqn.policies import subgoal_head_weights
 from sb3_prl.planning.subgoals import default_subgoal
-from sb3_prl.run.training import KEYDOOR_DQN
+from sb3_prl.run.config import KEYDOOR_DQN
 
 ENV_ID = "sb3_prl/KeyDoor-PRL-v0"
 N_FACTS = 44  # grounded fluent facts of the size-7 key-door task

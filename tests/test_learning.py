@@ -8,7 +8,7 @@ from stable_baselines3 import DQN
 
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.keydoor import KeyDoorEnv
-from sb3_prl.run.training import KEYDOOR_DQN
+from sb3_prl.run.config import KEYDOOR_DQN
 
 BUDGET = 3_000
 

@@ -53,8 +53,9 @@ def test_rl_zoos_constant_schedule_decays_the_same() -> None:
 
 
 def test_a_published_model_rebuilds_its_decay_from_its_config(tmp_path: Path) -> None:
+    from sb3_prl.run.config import TrainConfig
     from sb3_prl.run.publish import build_model_repo, load_published
-    from sb3_prl.run.training import TrainConfig, train
+    from sb3_prl.run.training import train
 
     config = TrainConfig(
         algo="prl_dqn",

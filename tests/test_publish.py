@@ -22,10 +22,12 @@ from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.keydoor import make_keydoor_prl_env
 from sb3_prl.planning.domains import domain_files
 from sb3_prl.run.cli import main
+from sb3_prl.run.config import TrainConfig
+from sb3_prl.run.models import load_model
 from sb3_prl.run.publish import build_model_repo, load_published
-from sb3_prl.run.safe_load import UntrustedModelError
+from sb3_prl.run.safe_load import ModelLoadError, UntrustedModelError
 from sb3_prl.run.sources import open_model_source
-from sb3_prl.run.training import ModelLoadError, TrainConfig, load_model, train
+from sb3_prl.run.training import train
 
 
 @pytest.fixture(scope="module")

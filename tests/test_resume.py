@@ -15,7 +15,7 @@ from stable_baselines3 import DQN
 
 from sb3_prl.run.cli import main
 from sb3_prl.run.lock import lock_path
-from sb3_prl.run.training import checkpoints
+from sb3_prl.run.run_folder import checkpoints
 
 
 @pytest.mark.slow  # about 15-35 s: CI runs it with -m slow

@@ -25,9 +25,10 @@ from stable_baselines3.common.monitor import load_results
 
 from sb3_prl.common.errors import CheckpointWriteError, ConfigError
 from sb3_prl.run.cli import main
+from sb3_prl.run.config import TrainConfig, load_config
 from sb3_prl.run.lock import RunLockedError, lock_path, run_lock
-from sb3_prl.run.run_folder import cut_monitor_logs, logging_monitors, monitor_logs
-from sb3_prl.run.training import TrainConfig, checkpoints, load_config, train
+from sb3_prl.run.run_folder import checkpoints, cut_monitor_logs, logging_monitors, monitor_logs
+from sb3_prl.run.training import train
 
 ENV_ID = "sb3_prl/KeyDoor-PRL-v0"
 SMALL = {"learning_starts": 50, "buffer_size": 1_000}  # 1,000 transitions: a small pickle

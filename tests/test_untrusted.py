@@ -23,8 +23,9 @@ from sb3_prl.common.errors import ConfigError
 from sb3_prl.planning import PDDLError
 from sb3_prl.planning.domains import domains_root
 from sb3_prl.run.cli import main
+from sb3_prl.run.config import TrainConfig
 from sb3_prl.run.publish import build_model_repo, load_published
-from sb3_prl.run.training import TrainConfig, plot_learning_curve, train
+from sb3_prl.run.training import plot_learning_curve, train
 
 
 def _train_taxi(runs_dir: Path, **hyperparams: object) -> Path:
@@ -604,7 +605,7 @@ def test_a_prldqn_zip_with_an_n_step_buffer_loads_safely_and_names_its_algo(
 ) -> None:
     from sb3_prl.learn.buffers import DictNStepReplayBuffer
     from sb3_prl.learn.dqn import PRLDQN
-    from sb3_prl.run.training import make_env
+    from sb3_prl.run.envs import make_env
 
     env = make_env(TrainConfig())
     model = PRLDQN(
@@ -652,8 +653,8 @@ def test_hdqns_subgoals_come_from_the_env_not_the_zip(
     edit_data(tmp_path / "hdqn.zip", subgoal_names=[f"(x{i})" for i in range(1000)])
     bare = ["evaluate", str(tmp_path / "hdqn.zip"), "--env", "sb3_prl/KeyDoor-PRL-v0"]
     assert main([*bare, "--games", "1", "--algo", "hdqn"]) == 0, capsys.readouterr().err
+    from sb3_prl.run.envs import make_env
     from sb3_prl.run.models import load_model
-    from sb3_prl.run.training import make_env
 
     env = make_env(TrainConfig(env_id="sb3_prl/KeyDoor-PRL-v0", algo="hdqn"))
     loaded = load_model(tmp_path / "hdqn.zip", "hdqn", env=env, config=TrainConfig(algo="hdqn"))

@@ -100,8 +100,9 @@ def _last_table(stdout: str) -> dict[str, float]:
 def test_sb3s_success_rate_counts_games_and_game_metrics_count_them() -> None:
     from stable_baselines3 import DQN
 
+    from sb3_prl.run.config import KEYDOOR_DQN, TrainConfig
+    from sb3_prl.run.envs import make_env
     from sb3_prl.run.game_metrics import GameMetricsCallback
-    from sb3_prl.run.training import KEYDOOR_DQN, TrainConfig, make_env
 
     env = make_env(TrainConfig())  # sb3-prl train's env: GameStatistics outside the wrapper
     model = DQN("MultiInputPolicy", env, seed=0, **{**KEYDOOR_DQN, "learning_starts": 100})

@@ -22,7 +22,7 @@ from stable_baselines3 import DQN
 import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.envs.keydoor import KeyDoorEnv
-from sb3_prl.run.training import KEYDOOR_DQN
+from sb3_prl.run.config import KEYDOOR_DQN
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
 from script_args import comma_list, parse_args

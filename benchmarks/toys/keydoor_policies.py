@@ -36,7 +36,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 import sb3_prl  # noqa: F401  (registers the sb3_prl/ ids)
 from sb3_prl.core.evaluation import evaluate_games
 from sb3_prl.learn.hdqn import HDQN, HDQNPolicy
-from sb3_prl.run.training import KEYDOOR_DQN
+from sb3_prl.run.config import KEYDOOR_DQN
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
 from script_args import parse_args

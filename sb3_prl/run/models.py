@@ -24,7 +24,6 @@ from sb3_prl.run.hyperparams import algo_kwargs
 from sb3_prl.run.safe_load import (
     TRUSTED,
     ImportPolicy,
-    ModelLoadError,
     ModelRecipe,
     UntrustedModelError,
     loading_errors,
@@ -33,8 +32,7 @@ from sb3_prl.run.safe_load import (
     zip_classes,
 )
 
-# ModelLoadError is the gate's (it raises it), and stays importable from here.
-__all__ = ["ALGOS", "ModelLoadError", "algo_class", "build_model", "load_model", "resolve_policy"]
+__all__ = ["ALGOS", "algo_class", "build_model", "load_model", "resolve_policy"]
 
 ALGOS: dict[str, type[BaseAlgorithm]] = {"dqn": DQN}  # hdqn and prl_dqn: on first use
 

@@ -37,26 +37,17 @@ from sb3_prl.common.errors import ConfigError
 from sb3_prl.core.evaluation import GameEvaluation, evaluate_games
 from sb3_prl.learn.dqn import configure_prl
 from sb3_prl.run.config import (
-    DEFAULT_EVAL_GAMES,
-    DEFAULT_STEPS,
-    KEYDOOR_DQN,
     TrainConfig,
     apply_zoo_defaults,
     default_policy,
-    load_config,
-    zoo_steps,
 )
-from sb3_prl.run.envs import factory_keywords, import_gym_packages, make_env
+from sb3_prl.run.envs import make_env
 from sb3_prl.run.game_eval import EVALUATIONS_CSV, GameEvalCallback, read_evaluations
 from sb3_prl.run.game_metrics import GameMetricsCallback
 from sb3_prl.run.lock import run_lock
 from sb3_prl.run.models import (
-    ALGOS,
-    ModelLoadError,
-    algo_class,
     build_model,
     load_model,
-    resolve_policy,
 )
 from sb3_prl.run.run_folder import (
     RunCheckpoints,
@@ -66,35 +57,10 @@ from sb3_prl.run.run_folder import (
     save_model,
     stop_with_checkpoint,
 )
-from sb3_prl.run.safe_load import TRUSTED, folder_pddl
+from sb3_prl.run.safe_load import ModelLoadError
 from sb3_prl.run.zoo_files import zoo_entry
 
-__all__ = [
-    "ALGOS",
-    "DEFAULT_EVAL_GAMES",
-    "DEFAULT_STEPS",
-    "KEYDOOR_DQN",
-    "TRUSTED",
-    "ModelLoadError",
-    "RunExistsError",
-    "TrainConfig",
-    "TrainResult",
-    "algo_class",
-    "apply_zoo_defaults",
-    "build_model",
-    "checkpoints",
-    "default_policy",
-    "factory_keywords",
-    "folder_pddl",
-    "import_gym_packages",
-    "load_config",
-    "load_model",
-    "make_env",
-    "plot_learning_curve",
-    "resolve_policy",
-    "train",
-    "zoo_steps",
-]
+__all__ = ["RunExistsError", "TrainResult", "plot_learning_curve", "train"]
 
 
 @dataclass
