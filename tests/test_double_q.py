@@ -57,3 +57,30 @@ def test_without_double_q_it_is_sb3s_update() -> None:
     logged, double, plain = one_update_loss(trained(double_q=False))
     assert abs(logged - plain) < 1e-6
     assert abs(logged - double) > 1e-6
+
+
+def test_advantage_learning_lowers_each_target_by_alpha_times_the_action_gap() -> None:
+    """PRLDQN(advantage_learning=alpha): Bellemare et al.'s operator, on SB3's update."""
+    model = trained(double_q=False)
+    model.advantage_learning = 0.5
+    batch = model.replay_buffer.sample(32)
+    model.replay_buffer.sample = lambda *args, **kwargs: batch  # the same minibatch
+    with th.no_grad():
+        current = th.gather(model.q_net(batch.observations), 1, batch.actions.long())
+        next_q = model.q_net_target(batch.next_observations).max(dim=1, keepdim=True).values
+        plain = batch.rewards + (1 - batch.dones) * model.gamma * next_q
+        here = model.q_net_target(batch.observations)
+        gap = here.max(dim=1, keepdim=True).values - th.gather(here, 1, batch.actions.long())
+        assert (gap > 1e-3).any()  # some taken actions are not the target net's best
+        expected = F.smooth_l1_loss(current, plain - 0.5 * gap).item()
+        unchanged = F.smooth_l1_loss(current, plain).item()
+    model.train(gradient_steps=1, batch_size=32)
+    logged = model.logger.name_to_value["train/loss"]
+    assert abs(logged - expected) < 1e-6 and abs(logged - unchanged) > 1e-6
+
+
+def test_advantage_learning_outside_zero_to_one_is_refused() -> None:
+    import pytest
+
+    with pytest.raises(ValueError, match=r"advantage_learning must be in \[0, 1\), got 1.5"):
+        PRLDQN("MultiInputPolicy", make_keydoor_prl_env(), advantage_learning=1.5)

@@ -113,6 +113,8 @@ class Args:
     test: str = "S4R3"  # test variants, comma-separated
     method: Literal["prl-dqn", "prl-recipe", "dqn", "ppo", "recurrent-ppo"] = "prl-dqn"
     """what learns"""
+    advantage_learning: float = 0.0
+    """prl-recipe's advantage-learning alpha (PRLDQN's; its records' method gets -al<alpha>)"""
     memory: Literal["none", "map", "stack", "visits"] = "none"  # the observation's memory
     map_size: int = 13  # side of the seen map's egocentric crop (memory map)
     stack: int = 4  # feature vectors stacked (memory stack)
@@ -130,12 +132,18 @@ class Args:
     plot: bool = True  # redraw the family's PNG from every record
     out: Path = OUT  # the JSON the records go to (the PNG beside it)
 
+    def label(self) -> str:
+        """The method as records name it: prl-recipe with advantage learning gets -alA."""
+        if self.method == "prl-recipe" and self.advantage_learning:
+            return f"prl-recipe-al{self.advantage_learning:g}"
+        return self.method
+
     def folder(self) -> Path:
         """The run folder: one per family, variants, method, memory, steps and seed."""
         if self.run_dir is not None:
             return self.run_dir
         memory = memory_name(self.memory, self.map_size, self.stack).replace(" ", "")
-        name = f"{self.family}-{self.train}-{self.method}-{memory}-{self.steps}-s{self.seed}"
+        name = f"{self.family}-{self.train}-{self.label()}-{memory}-{self.steps}-s{self.seed}"
         return RUNS / name.replace(",", "+")
 
 
@@ -286,6 +294,10 @@ def train(args: Args, variants: list[str]) -> tuple[Any, Curve]:
     elif args.method in DQN_METHODS:
         policy = "MultiInputPolicy" if args.method in PRL_METHODS else "MlpPolicy"
         params = RECIPE_PARAMS if args.method == "prl-recipe" else DQN_PARAMS
+        if args.advantage_learning:
+            if args.method != "prl-recipe":
+                raise SystemExit("--advantage-learning is prl-recipe's (PRLDQN's) option")
+            params = {**params, "advantage_learning": args.advantage_learning}
         model = algo(policy, venv, seed=args.seed, **params)
     elif args.method == "ppo":
         model = PPO("MlpPolicy", venv, seed=args.seed, **PPO_PARAMS)
@@ -371,7 +383,7 @@ def main() -> int:
     train_variants = [v for v in args.train.split(",") if v]
     command = "python benchmarks/minigrid/minigrid_large.py " + shlex.join(sys.argv[1:])
     print(
-        f"{args.method} ({memory_name(args.memory, args.map_size, args.stack)}) "
+        f"{args.label()} ({memory_name(args.memory, args.map_size, args.stack)}) "
         f"on {train_variants}, {args.steps} steps, seed {args.seed}"
     )
     try:
@@ -389,7 +401,7 @@ def main() -> int:
                 "train": [env_id(args.family, v) for v in train_variants],
                 "test": env_id(args.family, variant),
                 "zero_shot": variant not in train_variants,
-                "method": args.method,
+                "method": args.label(),
                 "memory": memory_name(args.memory, args.map_size, args.stack),
                 "seed": args.seed,
                 "steps": args.steps,

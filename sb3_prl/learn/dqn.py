@@ -71,11 +71,11 @@ def configure_prl(env: Any, options: Mapping[str, Any]) -> None:
 class PRLDQN(DQN):
     """DQN whose ε is chosen per subgoal, from the desired goal in each observation.
 
-    With ``subgoal_exploration=None`` and ``double_q=False`` it is SB3's DQN, step for
-    step. With a ``subgoal_exploration``, DQN's own schedule (``exploration_fraction``
-    and friends) is unused, each env's action is random with the ε of the subgoal it is
-    attempting, and each subgoal's ε anneals by its own attempts and successes (read
-    from ``info["subgoal_outcome"]``).
+    With ``subgoal_exploration=None``, ``double_q=False`` and ``advantage_learning=0``
+    it is SB3's DQN, step for step. With a ``subgoal_exploration``, DQN's own schedule
+    (``exploration_fraction`` and friends) is unused, each env's action is random with
+    the ε of the subgoal it is attempting, and each subgoal's ε anneals by its own
+    attempts and successes (read from ``info["subgoal_outcome"]``).
     ``rollout/exploration_rate`` then logs the mean ε over the envs' current subgoals.
 
     :param subgoal_exploration: a :class:`SubgoalExploration`, or the keyword
@@ -84,6 +84,13 @@ class PRLDQN(DQN):
         greedy action (Double DQN), not the target network's own max. The max of noisy
         estimates is biased upwards, and with subgoal-conditioned values that bias lets
         one subgoal's inflated values leak into the next through the bootstrap.
+    :param advantage_learning: alpha of the advantage-learning operator (Bellemare et
+        al., "Increasing the Action Gap", AAAI 2016): the target of ``Q(s, a)`` is
+        lowered by ``alpha (max_b Q'(s, b) - Q'(s, a))`` (``Q'`` the target network), so
+        every action but the best is pushed further below it. Far from a subgoal,
+        gamma^d leaves the best action barely above a no-op (a turn back, a pickup of
+        nothing), by less than the network's error, and a greedy policy loops on it;
+        0 (default): DQN's target.
     :param learning_rate_decay: ``{"final": F, "fraction": X}``: the (constant)
         ``learning_rate`` decays linearly to F over the first fraction X of the run and
         stays at F, as SB3's ``LinearSchedule`` does. A config's way to a schedule that
@@ -103,11 +110,15 @@ class PRLDQN(DQN):
         *args: Any,
         subgoal_exploration: SubgoalExploration | dict[str, Any] | None = None,
         double_q: bool = False,
+        advantage_learning: float = 0.0,
         learning_rate_decay: Mapping[str, float] | None = None,
         prl_options: Mapping[str, Any] | None = None,
         **kwargs: Any,
     ) -> None:
+        if not 0.0 <= advantage_learning < 1.0:
+            raise ValueError(f"advantage_learning must be in [0, 1), got {advantage_learning}")
         self.double_q = double_q
+        self.advantage_learning = float(advantage_learning)
         self.prl_options = dict(prl_options or {})
         self.learning_rate_decay = dict(learning_rate_decay or {}) or None
         if self.learning_rate_decay is not None:
@@ -249,6 +260,12 @@ class PRLDQN(DQN):
                 target_q_values = (
                     replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
                 )
+                if self.advantage_learning:
+                    # Advantage learning: minus alpha times the action's gap below the best
+                    here = self.q_net_target(replay_data.observations)
+                    taken = th.gather(here, dim=1, index=replay_data.actions.long())
+                    gap = here.max(dim=1, keepdim=True)[0] - taken
+                    target_q_values = target_q_values - self.advantage_learning * gap
 
             # Get current Q-values estimates
             current_q_values = self.q_net(replay_data.observations)
