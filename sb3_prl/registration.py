@@ -40,6 +40,10 @@ def register_envs() -> None:
         "sb3_prl/MiniGrid-KeyCorridor-PRL-v0",
         "sb3_prl.envs.minigrid_keycorridor:make_keycorridor_prl_env",
     )
+    _register(
+        "sb3_prl/MiniGrid-ObstructedMaze-PRL-v0",
+        "sb3_prl.envs.minigrid_obstructedmaze:make_obstructedmaze_prl_env",
+    )
     # Gymnasium's Taxi, the destination as the layout (Taxi-v4: gymnasium 1.4 has no v3).
     _register("sb3_prl/Taxi-PRL-v0", "sb3_prl.envs.taxi:make_taxi_prl_env")
     # The plain game on scaled RAM, for rl-zoo configs that add the wrapper themselves.

@@ -1,0 +1,35 @@
+(define (problem minigrid-obstructedmaze-universe)
+  (:domain minigrid-obstructedmaze)
+  (:objects
+    middle side corner other-corner - room
+    door-middle door-corner door-other - door
+    key-corner key-other - key
+    box-corner box-other - box
+    blocker-corner blocker-other - blocker)
+  (:init
+    (in middle)
+    (facing nothing)
+    (hands-free)
+    (closed door-middle)
+    (locked door-corner)
+    (locked door-other)
+    (box-in box-corner side)
+    (box-in box-other side)
+    (blocker-before blocker-corner door-corner side)
+    (blocker-before blocker-other door-other side)
+    (clear door-middle middle)
+    (clear door-middle side)
+    (clear door-other other-corner)
+    (door-of door-middle middle)
+    (door-of door-middle side)
+    (door-of door-corner side)
+    (door-of door-corner corner)
+    (door-of door-other side)
+    (door-of door-other other-corner)
+    (opens key-corner door-corner)
+    (opens key-other door-other)
+    (hides box-corner key-corner)
+    (hides box-other key-other)
+    (ball-before door-corner corner)
+    (ball-in corner))
+  (:goal (carrying-ball)))
