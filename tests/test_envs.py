@@ -34,7 +34,7 @@ def make(env_id: str) -> gym.Env:
 
 
 def test_every_id_is_registered_once_in_one_place() -> None:
-    assert len(ALL_IDS) == 8
+    assert len(ALL_IDS) == 9
     before = dict(gym.registry)
     register_envs()  # again: no duplicate, no warning
     assert dict(gym.registry) == before
