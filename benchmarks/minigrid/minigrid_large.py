@@ -62,6 +62,7 @@ from sb3_prl.envs.minigrid_base import make_base_env
 from sb3_prl.envs.minigrid_doorkey import make_doorkey_prl_env
 from sb3_prl.envs.minigrid_keycorridor import make_keycorridor_prl_env
 from sb3_prl.envs.minigrid_memory import memory_name
+from sb3_prl.envs.minigrid_obstructedmaze import make_obstructedmaze_prl_env
 from sb3_prl.learn import PRLDQN, DictNStepReplayBuffer
 from sb3_prl.run.run_folder import RunCheckpoints, checkpoints, stop_with_checkpoint
 from sb3_prl.studies.generalize_setup import DOORKEY_DQN, GAMMAS
@@ -106,7 +107,9 @@ PPO_ENVS = 8
 
 @dataclass
 class Args:
-    family: Literal["keycorridor", "doorkey"] = "keycorridor"  # the MiniGrid family
+    family: Literal["keycorridor", "doorkey", "obstructedmaze"] = "keycorridor"
+    """the MiniGrid family (variants: KeyCorridor S3R1..S6R3, DoorKey 5..16, ObstructedMaze
+    1Dlhb, 2Dlh, 2Dlhb-v1, 1Q-v1, ...)"""
     train: str = (
         "S4R3"  # training variants, comma-separated (KeyCorridor S3R1..S6R3, DoorKey 5..16)
     )
@@ -150,7 +153,16 @@ class Args:
 def env_id(family: str, variant: str) -> str:
     if family == "doorkey":
         return f"MiniGrid-DoorKey-{variant}x{variant}-v0"
+    if family == "obstructedmaze":  # 2Dlh, or 1Q-v1 where v1 is the one to play
+        return f"MiniGrid-ObstructedMaze-{variant}{'' if '-v' in variant else '-v0'}"
     return f"MiniGrid-KeyCorridor{variant}-v0"
+
+
+PRL_FACTORIES: dict[str, Callable[..., gym.Env]] = {
+    "keycorridor": make_keycorridor_prl_env,
+    "doorkey": make_doorkey_prl_env,
+    "obstructedmaze": make_obstructedmaze_prl_env,
+}
 
 
 def make_env(args: Args, variant: str, seeds: range | None) -> gym.Env:
@@ -159,9 +171,7 @@ def make_env(args: Args, variant: str, seeds: range | None) -> gym.Env:
     memory |= {"stack": args.stack} | (RECIPE_ENV if args.method == "prl-recipe" else {})
     if args.method not in PRL_METHODS:
         return make_base_env(env_id(args.family, variant), seeds=seeds, **memory)
-    make: Callable[..., gym.Env] = (
-        make_keycorridor_prl_env if args.family == "keycorridor" else make_doorkey_prl_env
-    )
+    make = PRL_FACTORIES[args.family]
     kwargs = {"env_id": env_id(args.family, variant)}
     return make(**kwargs, seeds=seeds, max_subgoal_steps=args.max_subgoal_steps, **memory)
 
