@@ -17,7 +17,8 @@ For each failed game this records:
     python benchmarks/investigations/minigrid_large_loops.py \\
         --run-dir runs/minigrid_large/keycorridor-S4R3-prl-dqn-map13-2000000-s0 --memory map
 
-The model is the run folder's newest checkpoint (or ``--model``). Writes
+The model is the run folder's trained ``model.zip``, else its newest checkpoint (or
+``--model``). Writes
 benchmarks/results/minigrid_large_loops.json (one record per model and test set; a
 record of the same model step and settings is replaced) and prints a table of where
 the greedy games stop.
@@ -156,9 +157,12 @@ def load(args: Args) -> tuple[Any, str]:
     if args.model is not None:
         return DQN.load(args.model, device="cpu"), args.model.name
     assert args.run_dir is not None, "give --run-dir or --model"
+    if (args.run_dir / "model.zip").is_file():  # the run ended: its trained model
+        model = DQN.load(args.run_dir / "model.zip", device="cpu")
+        return model, f"{args.run_dir.name} step {model.num_timesteps}"
     found = checkpoints(args.run_dir)
     if not found:
-        raise SystemExit(f"{args.run_dir}: no checkpoint")
+        raise SystemExit(f"{args.run_dir}: no model.zip and no checkpoint")
     step, model_zip, _ = found[0]
     return DQN.load(model_zip, device="cpu"), f"{args.run_dir.name} step {step}"
 

@@ -30,7 +30,8 @@ every record.
 A DQN run (prl-dqn, prl-recipe, dqn) keeps checkpoints in its run folder (``--run-dir``, by default
 runs/minigrid_large/<its settings>/): the model and its replay buffer every
 ``--checkpoint-min`` minutes of wall time and on Ctrl-C or SIGTERM
-(:class:`sb3_prl.run.run_folder.RunCheckpoints`), and both curves as they grow. The same
+(:class:`sb3_prl.run.run_folder.RunCheckpoints`), both curves as they grow, and the
+trained model (``model.zip``, for benchmarks/investigations/minigrid_large_loops.py). The same
 command run again continues from the newest checkpoint, with the exploration schedule
 and learning rate where they were, so a run of millions of steps can span any number of
 interruptions; ``--no-resume`` starts afresh.
@@ -64,7 +65,7 @@ from sb3_prl.envs.minigrid_keycorridor import make_keycorridor_prl_env
 from sb3_prl.envs.minigrid_memory import memory_name
 from sb3_prl.envs.minigrid_obstructedmaze import make_obstructedmaze_prl_env
 from sb3_prl.learn import PRLDQN, DictNStepReplayBuffer
-from sb3_prl.run.run_folder import RunCheckpoints, checkpoints, stop_with_checkpoint
+from sb3_prl.run.run_folder import RunCheckpoints, checkpoints, save_model, stop_with_checkpoint
 from sb3_prl.studies.generalize_setup import DOORKEY_DQN, GAMMAS
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # benchmarks/: script_args
@@ -328,6 +329,7 @@ def train(args: Args, variants: list[str]) -> tuple[Any, Curve]:
             callback=[curve, keeper],
             reset_num_timesteps=not found,  # a resumed schedule runs on to args.steps
         )
+    save_model(model, folder / "model.zip", folder)  # the trained model, for replays
     return model, curve
 
 
