@@ -28,6 +28,11 @@ def register_envs() -> None:
     _register("sb3_prl/KeyDoor-PRL-v0", "sb3_prl.envs.keydoor:make_keydoor_prl_env")
     # Montezuma's Revenge, room 1; ale-py is imported only when the env is made.
     _register("sb3_prl/MontezumaRevenge-PRL-v0", "sb3_prl.envs.montezuma:make_montezuma_env")
+    # Montezuma's Revenge, level 1 (22 rooms, the torch route as the default goal).
+    _register(
+        "sb3_prl/MontezumaRevenge-Level1-PRL-v0",
+        "sb3_prl.envs.montezuma_level1:make_montezuma_level1_env",
+    )
     # MiniGrid (minigrid is imported only when one is made; kwargs: size or env_id, seeds).
     _register(
         "sb3_prl/MiniGrid-DoorKey-PRL-v0", "sb3_prl.envs.minigrid_doorkey:make_doorkey_prl_env"

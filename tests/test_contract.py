@@ -187,7 +187,7 @@ def test_import_sb3_prl_registers_the_ids_in_either_order(order: str) -> None:
         "print(len(ids), gym.make('sb3_prl/KeyDoor-PRL-v0').reset(seed=0)[1]['subgoal'])"
     )
     assert result.returncode == 0, result.stderr
-    assert result.stdout.split(maxsplit=1) == ["9", "(move c1-5 c1-4)\n"]
+    assert result.stdout.split(maxsplit=1) == ["10", "(move c1-5 c1-4)\n"]
 
 
 DOCUMENTED = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]

@@ -23,8 +23,9 @@ ALL_IDS = sorted(env_id for env_id in gym.registry if env_id.startswith("sb3_prl
 # ale-py's ALEInterface does not pickle, nor does gymnasium's DtypeObservation (a
 # lambda): a Montezuma env is copied by snapshot (sb3_prl.core.snapshots), and SubprocVecEnv
 # pickles the env's factory, never the env.
-UNPICKLABLE = {"sb3_prl/MontezumaRevenge-PRL-v0", "sb3_prl/MontezumaRevenge-RAM-v0"}
-UNCOPYABLE = {"sb3_prl/MontezumaRevenge-PRL-v0"}
+LEVEL1 = "sb3_prl/MontezumaRevenge-Level1-PRL-v0"
+UNPICKLABLE = {"sb3_prl/MontezumaRevenge-PRL-v0", "sb3_prl/MontezumaRevenge-RAM-v0", LEVEL1}
+UNCOPYABLE = {"sb3_prl/MontezumaRevenge-PRL-v0", LEVEL1}
 
 
 def make(env_id: str) -> gym.Env:
@@ -34,7 +35,7 @@ def make(env_id: str) -> gym.Env:
 
 
 def test_every_id_is_registered_once_in_one_place() -> None:
-    assert len(ALL_IDS) == 9
+    assert len(ALL_IDS) == 10
     before = dict(gym.registry)
     register_envs()  # again: no duplicate, no warning
     assert dict(gym.registry) == before
