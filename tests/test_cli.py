@@ -405,9 +405,9 @@ def test_train_help_states_its_defaults(
 def test_defaults_the_help_states_and_one_torch_thread(run_dir: Path) -> None:
     import torch
 
-    from sb3_prl.run import cli, training
+    from sb3_prl.run import cli, config
 
-    assert cli.DEFAULT_EVAL_GAMES == training.DEFAULT_EVAL_GAMES == 50  # one constant
+    assert cli.DEFAULT_EVAL_GAMES == config.DEFAULT_EVAL_GAMES == 50  # one constant
     parser = cli._build_parser()
     assert parser.parse_args(["train"]).eval_games == 50
     assert parser.parse_args(["evaluate", "x"]).games == 50
