@@ -21,6 +21,7 @@ MODULES = [
     "sb3_prl.planning.subgoals",
     "sb3_prl.learn.exploration",
     "sb3_prl.planning.task",
+    "sb3_prl.planning.pddl_text",
     "sb3_prl.learn.buffers",
     "sb3_prl.learn.rnd",
     "sb3_prl.learn",

@@ -48,6 +48,7 @@ from sb3_prl.envs.minigrid_base import (
     on_grid,
 )
 from sb3_prl.planning import GroundAction, State
+from sb3_prl.planning.pddl_text import problem_text
 from sb3_prl.planning.subgoals import Subgoal, default_subgoal
 
 MAX_ROWS = 3  # MiniGrid's KeyCorridor ids have 1 to 3 rows; the universe covers 3
@@ -155,14 +156,8 @@ def _problem_text(
     rows: int,
 ) -> str:
     rooms = ["hall"] + [room_name(c, r) for c in (0, 2) for r in range(rows)]
-    lines = "\n".join(f"    {fact}" for fact in [*init, *statics])
-    return (
-        f"(define (problem {name})\n"
-        "  (:domain minigrid-keycorridor)\n"
-        f"  (:objects\n    {' '.join(rooms)} - room\n    {' '.join(doors)} - door)\n"
-        f"  (:init\n{lines})\n"
-        "  (:goal (carrying-ball)))\n"
-    )
+    objects = {"room": rooms, "door": list(doors)}
+    return problem_text(name, "minigrid-keycorridor", objects, [*init, *statics], "(carrying-ball)")
 
 
 def keycorridor_problem_text(env: gym.Env) -> str:

@@ -53,6 +53,7 @@ from minigrid.minigrid_env import MiniGridEnv
 
 from sb3_prl.envs.minigrid_base import LayoutCache, door_state, front_object, make_prl_env
 from sb3_prl.planning import GroundAction, State
+from sb3_prl.planning.pddl_text import problem_text
 from sb3_prl.planning.subgoals import Subgoal, default_subgoal
 
 ROOMS = ("middle", "side", "corner", "other-corner")
@@ -178,17 +179,8 @@ class ObstructedMazeLayout:
 def _problem_text(
     name: str, objects: dict[str, list[str]], statics: list[str], init: list[str]
 ) -> str:
-    declared = "\n".join(
-        f"    {' '.join(names)} - {kind}" for kind, names in objects.items() if names
-    )
-    lines = "\n".join(f"    {fact}" for fact in [*init, *statics])
-    return (
-        f"(define (problem {name})\n"
-        "  (:domain minigrid-obstructedmaze)\n"
-        f"  (:objects\n{declared})\n"
-        f"  (:init\n{lines})\n"
-        "  (:goal (carrying-ball)))\n"
-    )
+    domain = "minigrid-obstructedmaze"
+    return problem_text(name, domain, objects, [*init, *statics], "(carrying-ball)")
 
 
 def _statics(

@@ -1,4 +1,8 @@
-"""Reading PDDL text for pyperplan: limits first, then errors that name the file and line.
+"""PDDL text: a problem written from its parts, and text read for pyperplan (limits
+first, then errors that name the file and line).
+
+:func:`problem_text` writes the problem of a layout (or a family's universe) in one
+format, so the shipped universe files compare equal to what the families generate.
 
 pyperplan's parser raises on bad input with messages that echo the text or name no
 place (``StopIteration`` on an empty file, a RecursionError on deep nesting). The text
@@ -10,6 +14,7 @@ file, the line where it can be found, and the part at fault.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 from pyperplan.pddl.errors import ParseError
@@ -239,3 +244,36 @@ def check_text(path: Path, text: str, max_bytes: int, max_depth: int) -> None:
                 "(sb3_prl.planning.task.MAX_PDDL_DEPTH)",
                 line,
             )
+
+
+def problem_text(
+    name: str,
+    domain: str,
+    objects: Mapping[str, Sequence[str]],
+    init: Iterable[str],
+    goal: str,
+) -> str:
+    """A PDDL problem: its objects by type (a type with none is left out), one ``:init``
+    fact a line, and the goal.
+
+    >>> print(problem_text("p", "d", {"room": ["a", "b"], "door": []}, ["(in a)"], "(in b)"))
+    (define (problem p)
+      (:domain d)
+      (:objects
+        a b - room)
+      (:init
+        (in a))
+      (:goal (in b)))
+    <BLANKLINE>
+    """
+    declared = "\n".join(
+        f"    {' '.join(names)} - {kind}" for kind, names in objects.items() if names
+    )
+    facts = "\n".join(f"    {fact}" for fact in init)
+    return (
+        f"(define (problem {name})\n"
+        f"  (:domain {domain})\n"
+        f"  (:objects\n{declared})\n"
+        f"  (:init\n{facts})\n"
+        f"  (:goal {goal}))\n"
+    )
