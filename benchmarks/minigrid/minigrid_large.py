@@ -371,6 +371,15 @@ def plot(family: str, out: Path = OUT) -> Path:
                 xs = [p["steps"] for p in r["curve"]]
                 line = axis.plot(xs, [p["train_success"] for p in r["curve"]], label=label)[0]
                 colour = line.get_color()
+                greedy = [
+                    (row["steps"], value)
+                    for row in r.get("eval_curve", [])
+                    for key, value in row.items()
+                    if key.endswith("_greedy")
+                    and env_id(family, key.removesuffix("_greedy")) == r["test"]
+                ]
+                if greedy:  # the evaluations during training: greedy, dashed
+                    axis.plot(*zip(*greedy, strict=True), "--", marker=".", color=colour)
             else:
                 colour = None
             axis.scatter(
@@ -382,7 +391,11 @@ def plot(family: str, out: Path = OUT) -> Path:
             )
         axis.set(title=test, xlabel="agent steps", ylabel="success", ylim=(-0.02, 1.02))
         axis.legend(fontsize=6)
-    fig.suptitle("lines: last 100 training games; dots: greedy on 100 unseen layouts", fontsize=9)
+    fig.suptitle(
+        "lines: last 100 training games; dashed: greedy during training (50 unseen layouts); "
+        "dots: greedy on 100 unseen layouts",
+        fontsize=9,
+    )
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     path = out.with_name(f"minigrid_large_{family}.png")
     fig.savefig(path, dpi=90)
